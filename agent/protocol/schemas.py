@@ -203,7 +203,8 @@ STATUS_SCHEMA: dict[str, Any] = {
     "properties": {
         **BASE_PROPERTIES,
         "cmdId": CMD_ID,
-        "command": {"enum": list(COMMAND_MODES)},
+        # Any bounded name, not only known commands: a failure must be able to answer an unknown one.
+        "command": {"type": "string", "minLength": 1, "maxLength": 64},
         "component": {"type": "string", "minLength": 1},
         "state": {"type": "string"},
         "reason": {"type": "string"},
