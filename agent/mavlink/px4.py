@@ -1,0 +1,129 @@
+"""PX4 through its documented MAVLink command interface, the way MAVSDK's action and offboard
+plugins drive it.
+
+PX4 acknowledges every command, streams telemetry to an onboard link by default (we still ask
+for our rates) and takes AMSL altitudes. Offboard needs setpoints flowing before OFFBOARD is
+accepted and falls back on its own when they stop (COM_OF_LOSS_T).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+from agent.mavlink.base import MavlinkDriver
+from agent.mavlink.connection import mavutil
+from agent.mavlink.driver import CommandRejected, GlobalTarget
+from agent.mavlink.link import MavLink
+from agent.mavlink.modes import (
+    PX4_AUTO_LOITER,
+    PX4_MAIN_AUTO,
+    PX4_MAIN_OFFBOARD,
+    px4_custom_mode,
+)
+
+log = logging.getLogger(__name__)
+mavlink = mavutil.mavlink
+
+NAN = float("nan")
+#: Setpoints PX4 must have received before it accepts OFFBOARD (MAVSDK primes the same way).
+_PRIMING_SETPOINTS = 5
+
+
+class Px4Driver(MavlinkDriver):
+    """FlightController for PX4 (HEARTBEAT.autopilot MAV_AUTOPILOT_PX4)."""
+
+    STREAMS = (
+        (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, None),
+        (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, None),
+        (mavlink.MAVLINK_MSG_ID_ATTITUDE, None),
+        (mavlink.MAVLINK_MSG_ID_SYS_STATUS, 2.0),
+        (mavlink.MAVLINK_MSG_ID_BATTERY_STATUS, 1.0),
+        (mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, 2.0),
+        (mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 2.0),
+        (mavlink.MAVLINK_MSG_ID_HOME_POSITION, 1.0),
+    )
+
+    def __init__(self, link: MavLink, *, setpoint_rate_hz: float = 20.0, **options: Any):
+        super().__init__(link, setpoint_rate_hz=setpoint_rate_hz, **options)
+        self._rtl_alt_m: float | None = None
+
+    def _set_mode(self, operation: str, main: int, sub: int = 0) -> None:
+        """DO_SET_MODE with PX4's main/sub modes; the armed bit is kept as MAVSDK does."""
+        base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.link.state().armed:
+            base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        self.link.command_ok(operation, mavlink.MAV_CMD_DO_SET_MODE, (base, main, sub))
+
+    def takeoff(self, relative_alt_m: float) -> None:
+        state = self.armed_state("takeoff")
+        home = self.home_of("takeoff", state)
+        self.stop_stream()
+        self.link.command_ok(
+            "takeoff",
+            mavlink.MAV_CMD_NAV_TAKEOFF,
+            (NAN, 0, 0, NAN, NAN, NAN, home.alt_amsl_m + relative_alt_m),
+        )
+
+    def land(self) -> None:
+        self.armed_state("land")
+        self.stop_stream()
+        self.link.command_ok("land", mavlink.MAV_CMD_NAV_LAND, (0, 0, 0, NAN, NAN, NAN, NAN))
+
+    def return_to_launch(self, min_relative_alt_m: float) -> None:
+        self.armed_state("return")
+        self.stop_stream()
+        if self._rtl_alt_m != min_relative_alt_m:
+            try:
+                self.link.set_param(
+                    "return", "RTL_RETURN_ALT", min_relative_alt_m, mavlink.MAV_PARAM_TYPE_REAL32
+                )
+                self._rtl_alt_m = min_relative_alt_m
+            except CommandRejected as exc:
+                # Returning matters more than the altitude: fly home at PX4's configured one.
+                log.warning("return altitude not set, returning anyway: %s", exc.reason)
+        self.link.command_ok("return", mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+
+    def _reposition(self, operation: str, target: GlobalTarget) -> None:
+        self.link.command_ok(
+            operation,
+            mavlink.MAV_CMD_DO_REPOSITION,
+            (
+                -1 if target.speed_mps is None else target.speed_mps,
+                mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE,
+                0,
+                NAN if target.yaw_deg is None else math.radians(target.yaw_deg),
+                target.lat_deg,
+                target.lon_deg,
+                target.alt_amsl_m,
+            ),
+            use_int=True,
+            frame=mavlink.MAV_FRAME_GLOBAL,
+        )
+
+    def goto(self, target: GlobalTarget) -> None:
+        self.armed_state("goto")
+        self.stop_stream()
+        self._reposition("goto", target)
+
+    def hold(self) -> None:
+        self.armed_state("hold")
+        self.stop_stream()
+        self._set_mode("hold", PX4_MAIN_AUTO, PX4_AUTO_LOITER)
+
+    def set_heading(self, heading_deg: float) -> None:
+        state = self.armed_state("heading")
+        here = self.position_of("heading", state)
+        self.stop_stream()
+        self._reposition("heading", GlobalTarget(here.lat_deg, here.lon_deg, here.alt_amsl_m, heading_deg))
+
+    def enter_offboard(self) -> None:
+        if self.link.decoder.custom_mode == px4_custom_mode(PX4_MAIN_OFFBOARD):
+            return
+        if not self.streamer.wait_sent(_PRIMING_SETPOINTS, self.link.ack_timeout_s):
+            raise CommandRejected("offboard", "setpoints are not flowing")
+        self._set_mode("offboard", PX4_MAIN_OFFBOARD)
+
+    def in_offboard_mode(self, custom_mode: int) -> bool:
+        return custom_mode == px4_custom_mode(PX4_MAIN_OFFBOARD)

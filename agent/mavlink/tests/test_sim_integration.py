@@ -1,0 +1,178 @@
+"""Both drivers flying the real simulator (``python -m agent.sim``) over real UDP and TCP."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+from agent.mavlink.base import flat_earth_ned
+from agent.mavlink.driver import CommandRejected, FlightController, GlobalTarget, Setpoint
+from agent.mavlink.factory import open_flight_controller
+from agent.mavlink.tests.simulator import SPEEDUP, Simulator, start_simulator, wait_for
+from agent.mavlink.vehicle import GlobalPosition, VehicleState
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def offset(origin: GlobalPosition, north_m: float, east_m: float, up_m: float) -> GlobalPosition:
+    lat = origin.lat_deg + math.degrees(north_m / 6_371_000.0)
+    lon = origin.lon_deg + math.degrees(east_m / (6_371_000.0 * math.cos(math.radians(origin.lat_deg))))
+    return GlobalPosition(lat, lon, origin.alt_amsl_m + up_m)
+
+
+def distance_m(a: GlobalPosition, b: GlobalPosition) -> float:
+    north, east, down = flat_earth_ned(a, b)
+    return math.sqrt(north * north + east * east + down * down)
+
+
+def heading_error(a: float, b: float) -> float:
+    return abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+@pytest.fixture
+def flight(request: pytest.FixtureRequest) -> Iterator[tuple[Simulator, FlightController]]:
+    autopilot, transport = request.param
+    sim = start_simulator(autopilot)
+    fc = open_flight_controller(sim.url(transport))
+    try:
+        fc.start()
+        assert fc.wait_connected(15.0), f"no {autopilot} heartbeat over {transport}"
+        yield sim, fc
+    finally:
+        fc.close()
+        sim.stop()
+
+
+def ready(fc: FlightController) -> VehicleState:
+    return wait_for(
+        fc.state,
+        lambda s: s.ready_to_arm and s.home is not None and s.position is not None,
+        30.0,
+        "ready to arm with home and position",
+    )
+
+
+def take_off(fc: FlightController, alt_m: float = 10.0) -> VehicleState:
+    fc.arm()  # straight into takeoff: both autopilots disarm on their own when left on the ground
+    fc.takeoff(alt_m)
+    return wait_for(fc.state, lambda s: s.relative_alt_m >= alt_m * 0.95, 30.0, "takeoff altitude")
+
+
+BOTH_WAYS = [("px4", "udp"), ("ardupilot", "tcp")]
+CROSSED = [("px4", "tcp"), ("ardupilot", "udp")]
+
+
+@pytest.mark.parametrize("flight", BOTH_WAYS, indirect=True, ids=["px4-udp", "ardupilot-tcp"])
+def test_it_flies_takeoff_goto_heading_hold_offboard_and_land(flight) -> None:
+    sim, fc = flight
+    state = ready(fc)
+    assert state.autopilot == sim.autopilot
+    home = state.home
+    with pytest.raises(CommandRejected, match="disarmed"):
+        fc.takeoff(10.0)
+
+    take_off(fc)
+    wait_for(fc.state, lambda s: s.flight_mode == "hold", 10.0, "hold after takeoff")
+
+    target = offset(home, 20.0, 0.0, 12.0)
+    fc.goto(GlobalTarget(target.lat_deg, target.lon_deg, target.alt_amsl_m, yaw_deg=0.0))
+    state = wait_for(fc.state, lambda s: distance_m(s.position, target) < 1.0, 30.0, "goto target")
+    truth = sim.true_state()
+    assert distance_m(GlobalPosition(truth["lat"], truth["lon"], truth["alt_amsl"]), target) < 1.5
+
+    fc.set_heading(90.0)
+    wait_for(fc.state, lambda s: heading_error(s.heading_deg, 90.0) < 3.0, 15.0, "heading 90")
+    assert distance_m(fc.state().position, target) < 1.5
+
+    fc.hold()
+    assert wait_for(fc.state, lambda s: s.flight_mode == "hold", 5.0, "hold").armed
+
+    start_east = flat_earth_ned(home, fc.state().position)[1]
+    fc.start_offboard(Setpoint("velocity_ned", east_mps=2.0))
+    wait_for(fc.state, lambda s: s.flight_mode == "offboard", 5.0, "offboard mode")
+    wait_for(
+        fc.state,
+        lambda s: flat_earth_ned(home, s.position)[1] > start_east + 4.0,
+        15.0,
+        "moving east under offboard velocity",
+    )
+    fc.set_setpoint(Setpoint("velocity_ned"))
+    fc.stop_offboard()
+    wait_for(fc.state, lambda s: s.flight_mode == "hold", 5.0, "hold after offboard")
+
+    fc.land()
+    wait_for(fc.state, lambda s: s.flight_mode == "land", 5.0, "land mode")
+    wait_for(fc.state, lambda s: not s.armed and s.landed_state == "on_ground", 60.0, "landed, disarmed")
+
+
+@pytest.mark.parametrize("flight", BOTH_WAYS, indirect=True, ids=["px4-udp", "ardupilot-tcp"])
+def test_it_returns_home_above_the_minimum_return_altitude(flight) -> None:
+    _sim, fc = flight
+    home = ready(fc).home
+    take_off(fc, 10.0)
+    target = offset(home, 0.0, 30.0, 10.0)
+    fc.goto(GlobalTarget(target.lat_deg, target.lon_deg, target.alt_amsl_m))
+    wait_for(fc.state, lambda s: distance_m(s.position, target) < 1.5, 30.0, "goto before return")
+
+    highest = {"alt": 0.0}
+    fc.add_listener(lambda s: highest.__setitem__("alt", max(highest["alt"], s.relative_alt_m)))
+    fc.return_to_launch(18.0)
+    wait_for(fc.state, lambda s: s.flight_mode == "return_to_launch", 5.0, "return mode")
+    wait_for(fc.state, lambda s: not s.armed, 90.0, "landed at home")
+    assert highest["alt"] >= 17.0
+    assert distance_m(fc.state().position, fc.state().home) < 3.0
+
+
+@pytest.mark.parametrize("flight", CROSSED, indirect=True, ids=["px4-tcp", "ardupilot-udp"])
+def test_a_refused_arm_carries_the_autopilots_reason(flight) -> None:
+    sim, fc = flight
+    ready(fc)
+    sim.fault("gps_loss", duration_s=600)
+    wait_for(fc.state, lambda s: not s.ready_to_arm, 10.0, "not ready after GPS loss")
+    with pytest.raises(CommandRejected) as error:
+        fc.arm()
+    expected = "PreArm:" if sim.autopilot == "ardupilot" else "Preflight Fail"
+    assert error.value.reason.startswith(expected), error.value.reason
+    assert not fc.state().armed
+
+
+@pytest.mark.parametrize(
+    "flight", BOTH_WAYS + CROSSED, indirect=True, ids=["px4-udp", "ardupilot-tcp", "px4-tcp", "ardupilot-udp"]
+)
+def test_it_reconnects_after_link_loss_and_streams_resume(flight) -> None:
+    sim, fc = flight
+    ready(fc)
+    sim.fault("link_loss", duration_s=6.0 * SPEEDUP)
+    wait_for(fc.state, lambda s: not s.connected, 6.0, "disconnected during link loss")
+    wait_for(fc.state, lambda s: s.connected, 20.0, "reconnected after link loss")
+    assert_positions_flow(fc)
+    fc.arm()
+    fc.disarm()
+
+
+@pytest.mark.parametrize(
+    "flight",
+    [*BOTH_WAYS, ("ardupilot", "udp")],
+    indirect=True,
+    ids=["px4-udp", "ardupilot-tcp", "ardupilot-udp"],
+)
+def test_it_rerequests_streams_and_home_after_a_reboot(flight) -> None:
+    sim, fc = flight
+    ready(fc)
+    sim.fault("reboot")
+    time.sleep(1.0)
+    # Over UDP a quick reboot leaves no gap for the watchdog: the stale-stream check recovers it.
+    assert_positions_flow(fc, within_s=10.0)
+    wait_for(fc.state, lambda s: s.connected and s.home is not None, 20.0, "home again after reboot")
+
+
+def assert_positions_flow(fc: Any, within_s: float = 3.0) -> None:
+    """GLOBAL_POSITION_INT keeps arriving (ArduPilot streams only what was asked for)."""
+    seen = threading.Event()
+    fc.link.message_hooks.append(lambda m: m.get_type() == "GLOBAL_POSITION_INT" and seen.set())
+    assert seen.wait(within_s), "no GLOBAL_POSITION_INT after the link came back"
