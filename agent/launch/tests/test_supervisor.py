@@ -1,0 +1,91 @@
+"""The supervisor against real child processes (small Python one-liners)."""
+
+from __future__ import annotations
+
+import io
+import os
+import sys
+import threading
+import time
+
+import pytest
+
+from agent.launch.supervisor import Child, Supervisor
+
+SLEEPER = "import time\nprint('ready', flush=True)\nwhile True: time.sleep(0.1)"
+STUBBORN = (
+    "import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+    "print('ready', flush=True)\nwhile True: time.sleep(0.1)"
+)
+
+
+def _child(name: str, code: str, stage: int = 0) -> Child:
+    return Child(name, [sys.executable, "-c", code], stage)
+
+
+def _wait_for(out: io.StringIO, text: str, timeout: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout
+    while text not in out.getvalue():
+        if time.monotonic() > deadline:
+            pytest.fail(f"{text!r} never appeared in: {out.getvalue()!r}")
+        time.sleep(0.02)
+
+
+def test_it_forwards_each_childs_output_prefixed_by_its_name() -> None:
+    out = io.StringIO()
+    supervisor = Supervisor(out=out, grace_s=5)
+    supervisor.start(_child("drone01", "print('hello from the agent')"))
+    supervisor.start(_child("sim", SLEEPER))
+    _wait_for(out, "hello from the agent")
+    statuses = supervisor.stop_all()
+    lines = out.getvalue().splitlines()
+    assert any(line.startswith("drone01") and line.endswith("| hello from the agent") for line in lines)
+    assert statuses["drone01"] == 0
+
+
+def test_wait_reports_the_first_child_that_dies_on_its_own() -> None:
+    supervisor = Supervisor(out=io.StringIO(), grace_s=5)
+    supervisor.start(_child("sim", SLEEPER))
+    supervisor.start(_child("drone02", "import sys; sys.exit(3)"))
+    died = supervisor.wait(threading.Event())
+    assert died is not None
+    assert died.name == "drone02"
+    assert died.process is not None and died.process.returncode == 3
+    statuses = supervisor.stop_all()
+    assert set(statuses) == {"sim", "drone02"}
+    assert all(not c.running() for c in supervisor.children)
+
+
+def test_wait_returns_none_when_a_stop_is_requested() -> None:
+    supervisor = Supervisor(out=io.StringIO(), grace_s=5)
+    supervisor.start(_child("sim", SLEEPER))
+    stop = threading.Event()
+    threading.Timer(0.3, stop.set).start()
+    assert supervisor.wait(stop) is None
+    supervisor.stop_all()
+    assert not supervisor.children[0].running()
+
+
+def test_stop_all_interrupts_later_stages_first_and_kills_stragglers() -> None:
+    out = io.StringIO()
+    supervisor = Supervisor(out=out, grace_s=0.5)
+    # Each child prints when it gets SIGINT, so the order of shutdown is visible in the output.
+    on_int = (
+        "import signal, sys, time\n"
+        "def bye(*_):\n    print('interrupted', flush=True); sys.exit(0)\n"
+        "signal.signal(signal.SIGINT, bye)\nprint('ready', flush=True)\nwhile True: time.sleep(0.05)"
+    )
+    sim = supervisor.start(_child("sim", on_int, stage=0))
+    agent = supervisor.start(_child("agent", on_int, stage=1))
+    stubborn = supervisor.start(_child("stubborn", STUBBORN, stage=1))
+    for name in ("sim", "agent", "stubborn"):
+        _wait_for(out, f"{name:<10} | ready")
+    statuses = supervisor.stop_all()
+    text = out.getvalue()
+    assert text.index("agent      | interrupted") < text.index("sim        | interrupted")
+    assert "stubborn (pid" in text and "killing it" in text
+    assert statuses == {"sim": 0, "agent": 0, "stubborn": -9}
+    for child in (sim, agent, stubborn):
+        assert child.pid is not None
+        with pytest.raises(ProcessLookupError):
+            os.kill(child.pid, 0)

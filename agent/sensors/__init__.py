@@ -1,0 +1,1 @@
+"""Simulated sensors that run beside a drone's agent and publish readings on the sensor topic."""

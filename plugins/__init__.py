@@ -1,0 +1,1 @@
+"""Placeholder package: see README.md for the issue that fills it."""
