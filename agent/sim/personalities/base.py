@@ -1,0 +1,212 @@
+"""What PX4 and ArduPilot share: message dispatch, stream requests, parameters, arming checks.
+
+A personality turns decoded MAVLink into flight tasks on its :class:`~agent.sim.vehicle.Vehicle`
+and answers with the firmware's COMMAND_ACK results. Subclasses provide modes, command handlers,
+default streams and timers; see ``px4.py`` and ``ardupilot.py`` for where each behaviour comes from.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from agent.sim import telemetry
+from agent.sim.streams import StreamTable
+from agent.sim.vehicle import Vehicle
+
+M = mavlink
+ACCEPTED = M.MAV_RESULT_ACCEPTED
+TEMPORARILY_REJECTED = M.MAV_RESULT_TEMPORARILY_REJECTED
+DENIED = M.MAV_RESULT_DENIED
+UNSUPPORTED = M.MAV_RESULT_UNSUPPORTED
+FAILED = M.MAV_RESULT_FAILED
+FORCE_MAGIC = 21196
+
+
+class Command:
+    """COMMAND_LONG and COMMAND_INT in one shape: params 1-7 as floats, x/y as degrees."""
+
+    __slots__ = ("command", "frame", "is_int", "p")
+
+    def __init__(self, msg) -> None:
+        self.command = msg.command
+        if msg.get_type() == "COMMAND_INT":
+            self.is_int = True
+            self.frame = msg.frame
+            self.p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x / 1e7, msg.y / 1e7, msg.z)
+        else:
+            self.is_int = False
+            self.frame = M.MAV_FRAME_GLOBAL
+            self.p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
+
+
+def finite(x: float) -> bool:
+    return isinstance(x, float | int) and math.isfinite(x)
+
+
+class Personality:
+    AUTOPILOT = M.MAV_AUTOPILOT_GENERIC
+    NAME = "generic"
+    #: msg id -> Hz at boot.
+    STREAMS: dict[int, float] = {}
+    PARAMS: dict[str, float] = {}
+    #: Sim seconds after boot before pre-arm checks can pass (estimator converging).
+    INIT_S = 2.0
+
+    def __init__(self, vehicle: Vehicle, param_overrides: dict[str, float]):
+        self.v = vehicle
+        vehicle.personality = self
+        self.params = dict(self.PARAMS)
+        for k, val in param_overrides.items():
+            self.params[k] = float(val)
+        self.streams = StreamTable(self.STREAMS, phase_s=(vehicle.index * 0.0137))
+        self._due: list[int] = []
+        self.configure_vehicle()
+        self.boot()
+
+    # --- to override --------------------------------------------------------------------------
+    def configure_vehicle(self) -> None:
+        """Apply the firmware's speed and rate limits to the vehicle."""
+
+    def boot(self) -> None:
+        """State right after power-on (also after a reboot fault)."""
+        self.streams.reset(self.v.now)
+
+    def heartbeat_fields(self) -> tuple[int, int, int]:
+        raise NotImplementedError
+
+    def mode_name(self) -> str:
+        raise NotImplementedError
+
+    def handle_command(self, cmd: Command, src: tuple[int, int]) -> int | None:
+        return UNSUPPORTED
+
+    def handle_other(self, msg) -> None:
+        """Setpoints and legacy messages; unknown messages are ignored like the firmware does."""
+
+    def tick(self) -> None:
+        """Timers: auto-disarm, setpoint timeouts, fault expiry."""
+
+    def on_touchdown(self) -> None: ...
+
+    def on_takeoff_done(self) -> None: ...
+
+    def rc_takeover(self, active: bool) -> None:
+        """The pilot's RC takes over (``active``) or hands back."""
+
+    def send_position_target(self) -> None: ...
+
+    def send_autopilot_version(self) -> None:
+        raise NotImplementedError
+
+    def arm_rejection_text(self, reason: str) -> str:
+        return reason
+
+    # --- shared -------------------------------------------------------------------------------
+    def initialised(self) -> bool:
+        return self.v.now - self.v.boot_time >= self.INIT_S
+
+    def prearm_failure(self) -> str | None:
+        """Why arming would be refused now, or None."""
+        v = self.v
+        if not self.initialised():
+            return "System not initialised"
+        failed = v.failed_checks()
+        if "gps" in failed:
+            return "Need 3D Fix"
+        if failed:
+            return f"{failed[0]} check failed"
+        return None
+
+    def text(self, severity: int, text: str) -> None:
+        self.v.mav.statustext_send(severity, text.encode()[:50])
+
+    def ack(self, command: int, result: int, src: tuple[int, int]) -> None:
+        self.v.mav.command_ack_send(command, result, 0, 0, src[0], src[1])
+
+    def send_stream(self, now: float) -> None:
+        due = self._due
+        self.streams.collect_due(now, due)
+        if due:
+            v = self.v
+            senders = telemetry.SENDERS
+            for msg_id in due:
+                senders[msg_id](v)
+            due.clear()
+
+    def handle(self, msg) -> None:
+        mtype = msg.get_type()
+        if mtype in ("COMMAND_LONG", "COMMAND_INT"):
+            if msg.target_system not in (0, self.v.sysid):
+                return
+            cmd = Command(msg)
+            src = (msg.get_srcSystem(), msg.get_srcComponent())
+            result = self._common_command(cmd, src)
+            if result is None:
+                result = self.handle_command(cmd, src)
+            if result is not None and result >= 0:
+                self.ack(cmd.command, result, src)
+        elif mtype == "PARAM_REQUEST_READ":
+            self._param_read(msg)
+        elif mtype == "PARAM_REQUEST_LIST":
+            for i, name in enumerate(self.params):
+                self._param_value(name, i)
+        elif mtype == "PARAM_SET":
+            name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
+            name = name.rstrip("\x00")
+            if name in self.params and finite(msg.param_value):
+                self.params[name] = float(msg.param_value)
+                self.on_param_set(name)
+            if name in self.params:
+                self._param_value(name, list(self.params).index(name))
+        elif mtype != "HEARTBEAT":
+            self.handle_other(msg)
+
+    def on_param_set(self, name: str) -> None: ...
+
+    def _param_read(self, msg) -> None:
+        names = list(self.params)
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
+        name = name.rstrip("\x00")
+        if msg.param_index >= 0 and msg.param_index < len(names):
+            self._param_value(names[msg.param_index], msg.param_index)
+        elif name in self.params:
+            self._param_value(name, names.index(name))
+
+    def _param_value(self, name: str, index: int) -> None:
+        self.v.mav.param_value_send(
+            name.encode(), self.params[name], M.MAV_PARAM_TYPE_REAL32, len(self.params), index
+        )
+
+    def _common_command(self, cmd: Command, src: tuple[int, int]) -> int | None:
+        """Commands both firmwares answer the same way; None: not handled here."""
+        c, p = cmd.command, cmd.p
+        now = self.v.now
+        if c == M.MAV_CMD_SET_MESSAGE_INTERVAL:
+            msg_id = int(p[0])
+            if msg_id not in telemetry.SENDERS or not finite(p[1]):
+                return DENIED
+            self.streams.set_interval_us(msg_id, p[1], now)
+            return ACCEPTED
+        if c == M.MAV_CMD_GET_MESSAGE_INTERVAL:
+            msg_id = int(p[0])
+            self.v.mav.message_interval_send(msg_id, self.streams.interval_us(msg_id))
+            return ACCEPTED
+        if c == M.MAV_CMD_REQUEST_MESSAGE:
+            msg_id = int(p[0]) if finite(p[0]) else -1
+            sender = telemetry.SENDERS.get(msg_id)
+            if sender is None:
+                return UNSUPPORTED
+            # The firmware acks first, then sends the message.
+            self.ack(c, ACCEPTED, src)
+            sender(self.v)
+            return -1
+        if c == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            self.ack(c, ACCEPTED, src)
+            self.send_autopilot_version()
+            return -1
+        return None
+
+    def forget_setpoints(self) -> None:
+        self.v.last_setpoint_at = -math.inf

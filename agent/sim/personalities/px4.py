@@ -1,0 +1,350 @@
+"""PX4 multicopter as a companion computer sees it on the onboard link.
+
+ACK results mirror PX4 Commander (src/modules/commander/Commander.cpp, ``handle_command``):
+- COMPONENT_ARM_DISARM: ``arm()`` returns TRANSITION_DENIED when pre-flight checks fail (or, for a
+  disarm, when not landed) and Commander answers ``VEHICLE_CMD_RESULT_TEMPORARILY_REJECTED``.
+- NAV_TAKEOFF: Commander only requests the AUTO_TAKEOFF mode; a denied transition is answered
+  ``TEMPORARILY_REJECTED`` ("Takeoff denied ..."). PX4 v1.11/v1.12 docs (flight_modes/takeoff): "The
+  vehicle must be armed before this mode can be engaged", so takeoff while disarmed is
+  TEMPORARILY_REJECTED. (v1.16 allows the mode while disarmed; we mirror the seed-era firmware.)
+- DO_REPOSITION: without the MAV_DO_REPOSITION_FLAGS_CHANGE_MODE bit in param2 Commander answers
+  UNSUPPORTED; otherwise it switches to AUTO_LOITER and the navigator flies to the target.
+- DO_SET_MODE: a denied transition (e.g. OFFBOARD without a setpoint stream) is TEMPORARILY_REJECTED.
+- NAV_LAND is always allowed (forced transition); MAV_CMD_CONDITION_YAW is not handled: UNSUPPORTED.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from agent.sim.personalities.base import (
+    ACCEPTED,
+    TEMPORARILY_REJECTED,
+    UNSUPPORTED,
+    Command,
+    Personality,
+    finite,
+)
+from agent.sim.personalities.setpoints import apply_attitude, apply_local_ned
+
+M = mavlink
+
+MANUAL, ALTCTL, POSCTL, AUTO, ACRO, OFFBOARD, STABILIZED = 1, 2, 3, 4, 5, 6, 7
+READY, TAKEOFF, LOITER, MISSION, RTL, LAND = 1, 2, 3, 4, 5, 6
+MAIN_NAMES = {MANUAL: "MANUAL", ALTCTL: "ALTCTL", POSCTL: "POSCTL", AUTO: "AUTO", ACRO: "ACRO",
+              OFFBOARD: "OFFBOARD", STABILIZED: "STABILIZED"}  # fmt: skip
+SUB_NAMES = {
+    READY: "READY",
+    TAKEOFF: "TAKEOFF",
+    LOITER: "LOITER",
+    MISSION: "MISSION",
+    RTL: "RTL",
+    LAND: "LAND",
+}
+MANUAL_MODES = (MANUAL, ALTCTL, POSCTL, ACRO, STABILIZED)
+#: Offboard is only entered while setpoints arrive (PX4 wants > 2 Hz).
+OFFBOARD_ENTRY_S = 0.5
+FW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0 official
+CAPABILITIES = (
+    M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+    | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+    | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+    | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+)
+
+
+class Px4(Personality):
+    AUTOPILOT = M.MAV_AUTOPILOT_PX4
+    NAME = "px4"
+    # Streams on by default, like the onboard link profile (rates trimmed so 100 vehicles fit a core).
+    STREAMS = {
+        M.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
+        M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+        M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
+        M.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
+        M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
+        M.MAVLINK_MSG_ID_ATTITUDE: 10.0,
+        M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
+        M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
+    }
+    PARAMS = {
+        "MIS_TAKEOFF_ALT": 2.5,
+        "RTL_RETURN_ALT": 60.0,
+        "COM_DISARM_LAND": 2.0,
+        "COM_DISARM_PRFLT": 10.0,
+        "COM_OF_LOSS_T": 1.0,
+        "MPC_XY_CRUISE": 5.0,
+        "MPC_XY_VEL_MAX": 12.0,
+        "MPC_ACC_HOR": 3.0,
+        "MPC_Z_VEL_MAX_UP": 3.0,
+        "MPC_Z_VEL_MAX_DN": 1.5,
+        "MPC_TKO_SPEED": 1.5,
+        "MPC_LAND_SPEED": 0.7,
+        "MPC_LAND_ALT2": 5.0,
+        "MPC_YAWRAUTO_MAX": 45.0,
+        "NAV_ACC_RAD": 2.0,
+    }
+
+    def configure_vehicle(self) -> None:
+        p, v = self.params, self.v
+        k = v.kin
+        k.max_speed = p["MPC_XY_VEL_MAX"]
+        k.accel_xy = p["MPC_ACC_HOR"]
+        k.max_up, k.max_down = p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"]
+        k.yaw_rate_max = math.radians(p["MPC_YAWRAUTO_MAX"])
+        v.cruise_speed = p["MPC_XY_CRUISE"]
+        v.takeoff_speed = p["MPC_TKO_SPEED"]
+        v.land_speed_fast, v.land_speed_slow = p["MPC_Z_VEL_MAX_DN"], p["MPC_LAND_SPEED"]
+        v.land_slow_alt = p["MPC_LAND_ALT2"]
+
+    def on_param_set(self, name: str) -> None:
+        self.configure_vehicle()
+
+    def boot(self) -> None:
+        super().boot()
+        self.main, self.sub = AUTO, LOITER
+        self.setpoint = None
+
+    # --- identity -----------------------------------------------------------------------------
+    def heartbeat_fields(self) -> tuple[int, int, int]:
+        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.v.armed:
+            base |= M.MAV_MODE_FLAG_SAFETY_ARMED
+        if self.main in MANUAL_MODES:
+            base |= M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+            if self.main not in (MANUAL, ACRO):
+                base |= M.MAV_MODE_FLAG_STABILIZE_ENABLED
+            if self.main == POSCTL:
+                base |= M.MAV_MODE_FLAG_GUIDED_ENABLED
+        else:
+            base |= (
+                M.MAV_MODE_FLAG_AUTO_ENABLED
+                | M.MAV_MODE_FLAG_STABILIZE_ENABLED
+                | M.MAV_MODE_FLAG_GUIDED_ENABLED
+            )
+        custom = (self.main << 16) | ((self.sub if self.main == AUTO else 0) << 24)
+        status = M.MAV_STATE_ACTIVE if self.v.armed else M.MAV_STATE_STANDBY
+        return custom, base, status
+
+    def mode_name(self) -> str:
+        if self.main == AUTO:
+            return f"AUTO.{SUB_NAMES.get(self.sub, self.sub)}"
+        return MAIN_NAMES.get(self.main, str(self.main))
+
+    def send_autopilot_version(self) -> None:
+        self.v.mav.autopilot_version_send(
+            CAPABILITIES, FW_VERSION, 0, 0, 0, list(b"5d4c3b2a"), [0] * 8, [0] * 8, 0x26AC, 0x11, self.v.sysid
+        )
+
+    def arm_rejection_text(self, reason: str) -> str:
+        return f"Preflight Fail: {reason}"
+
+    # --- modes --------------------------------------------------------------------------------
+    def _set_mode(self, main: int, sub: int = 0) -> int:
+        """Apply a mode transition as Commander would; returns the MAV_RESULT."""
+        v = self.v
+        if v.rc_active and main not in MANUAL_MODES:
+            return TEMPORARILY_REJECTED  # the pilot holds the sticks
+        if main in MANUAL_MODES and not v.rc_active:
+            self.text(M.MAV_SEVERITY_CRITICAL, "Switching mode denied: no manual control input")
+            return TEMPORARILY_REJECTED
+        if main == OFFBOARD and v.now - v.last_setpoint_at > OFFBOARD_ENTRY_S:
+            self.text(M.MAV_SEVERITY_CRITICAL, "Switching to Offboard is currently not possible")
+            return TEMPORARILY_REJECTED
+        if main == AUTO and sub not in (TAKEOFF, LOITER, RTL, LAND):
+            self.text(M.MAV_SEVERITY_CRITICAL, "Unsupported auto mode")
+            return TEMPORARILY_REJECTED
+        if main == AUTO and sub == TAKEOFF:
+            if not v.armed:
+                self.text(M.MAV_SEVERITY_CRITICAL, "Takeoff denied! Please arm first")
+                return TEMPORARILY_REJECTED
+            self.main, self.sub = AUTO, TAKEOFF
+            target = v.home_alt + self.params["MIS_TAKEOFF_ALT"]
+            if v.landed or v.alt_amsl < target:
+                v.start_takeoff(target)
+            return ACCEPTED
+        self.main, self.sub = main, sub if main == AUTO else 0
+        if main == AUTO and sub == LAND:
+            if not v.landed:
+                v.start_land()
+        elif main == AUTO and sub == RTL:
+            self._start_rtl()
+        elif main == OFFBOARD:
+            self._apply_setpoint()
+        elif not v.landed:
+            v.start_hold()
+        return ACCEPTED
+
+    def _start_rtl(self) -> None:
+        v = self.v
+        if v.landed:
+            return
+        # The seed observed that PX4 never returns lower than 10 m above home.
+        v.start_rtl(v.home_alt + max(self.params["RTL_RETURN_ALT"], 10.0))
+
+    # --- commands -----------------------------------------------------------------------------
+    def handle_command(self, cmd: Command, src: tuple[int, int]) -> int | None:
+        c, p, v = cmd.command, cmd.p, self.v
+        if c == M.MAV_CMD_COMPONENT_ARM_DISARM:
+            return self._arm_disarm(p)
+        if c == M.MAV_CMD_NAV_TAKEOFF:
+            if v.rc_active:
+                return TEMPORARILY_REJECTED
+            if not v.armed:
+                self.text(M.MAV_SEVERITY_CRITICAL, "Takeoff denied! Please arm first")
+                return TEMPORARILY_REJECTED
+            alt = p[6] if finite(p[6]) else v.home_alt + self.params["MIS_TAKEOFF_ALT"]
+            if cmd.is_int and cmd.frame in (
+                M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            ):
+                alt = v.home_alt + p[6] if finite(p[6]) else alt
+            self.main, self.sub = AUTO, TAKEOFF
+            if v.landed or v.alt_amsl < alt:
+                v.start_takeoff(alt)
+            return ACCEPTED
+        if c == M.MAV_CMD_NAV_LAND:
+            if v.rc_active:
+                return TEMPORARILY_REJECTED
+            self.main, self.sub = AUTO, LAND
+            self.text(M.MAV_SEVERITY_INFO, "Landing at current position")
+            if not v.landed:
+                v.start_land()
+            return ACCEPTED
+        if c == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            if v.rc_active:
+                return TEMPORARILY_REJECTED
+            self.main, self.sub = AUTO, RTL
+            self.text(M.MAV_SEVERITY_INFO, "Returning to launch")
+            self._start_rtl()
+            return ACCEPTED
+        if c == M.MAV_CMD_DO_REPOSITION:
+            return self._reposition(cmd)
+        if c == M.MAV_CMD_DO_CHANGE_SPEED:
+            if finite(p[1]) and p[1] > 0:
+                v.cruise_speed = min(p[1], v.kin.max_speed)
+                if v.task in ("goto", "rtl"):
+                    v.kin.h_speed = v.cruise_speed
+            return ACCEPTED
+        if c == M.MAV_CMD_DO_SET_MODE:
+            if not int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+                return UNSUPPORTED
+            return self._set_mode(int(p[1]), int(p[2]))
+        # CONDITION_YAW and everything else: Commander has no handler.
+        return UNSUPPORTED
+
+    def _arm_disarm(self, p: tuple) -> int:
+        v = self.v
+        forced = round(p[1]) == 21196 if finite(p[1]) else False
+        if round(p[0]) == 1:
+            if v.armed:
+                return ACCEPTED
+            reason = None if forced else self.prearm_failure()
+            if reason is not None:
+                self.text(M.MAV_SEVERITY_CRITICAL, self.arm_rejection_text(reason))
+                return TEMPORARILY_REJECTED
+            v.arm()
+            self.text(M.MAV_SEVERITY_INFO, "Armed by external command")
+            return ACCEPTED
+        if round(p[0]) == 0:
+            if not v.armed:
+                return ACCEPTED
+            if not v.landed and not forced:
+                self.text(M.MAV_SEVERITY_CRITICAL, "Disarming denied: not landed")
+                return TEMPORARILY_REJECTED
+            v.disarm()
+            self.text(M.MAV_SEVERITY_INFO, "Disarmed by external command")
+            return ACCEPTED
+        return UNSUPPORTED
+
+    def _reposition(self, cmd: Command) -> int:
+        v, p = self.v, cmd.p
+        flags = int(p[1]) if finite(p[1]) else 0
+        if not flags & 1 or flags & ~1:
+            return UNSUPPORTED
+        if v.rc_active:
+            return TEMPORARILY_REJECTED
+        self.main, self.sub = AUTO, LOITER
+        if not v.armed or v.landed:
+            return ACCEPTED  # mode switched; the navigator does not move a landed vehicle
+        cur_lat, cur_lon = v.position()
+        lat = p[4] if finite(p[4]) and not (cmd.is_int and p[4] == 0) else cur_lat
+        lon = p[5] if finite(p[5]) and not (cmd.is_int and p[5] == 0) else cur_lon
+        alt = p[6] if finite(p[6]) else v.alt_amsl
+        if cmd.is_int and cmd.frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
+            alt = v.home_alt + p[6] if finite(p[6]) else v.alt_amsl
+        speed = p[0] if finite(p[0]) and p[0] > 0 else None
+        if speed is not None:
+            v.cruise_speed = min(speed, v.kin.max_speed)
+        v.start_goto(lat, lon, alt, speed, p[3] if finite(p[3]) else None)
+        return ACCEPTED
+
+    # --- setpoints ----------------------------------------------------------------------------
+    def handle_other(self, msg) -> None:
+        mtype = msg.get_type()
+        if mtype == "SET_POSITION_TARGET_LOCAL_NED":
+            if msg.target_system not in (0, self.v.sysid):
+                return
+            self.setpoint = ("local", msg)
+            self.v.last_setpoint_at = self.v.now
+            if self.main == OFFBOARD:
+                self._apply_setpoint()
+        elif mtype == "SET_ATTITUDE_TARGET":
+            if msg.target_system not in (0, self.v.sysid):
+                return
+            self.setpoint = ("attitude", msg)
+            self.v.last_setpoint_at = self.v.now
+            if self.main == OFFBOARD:
+                self._apply_setpoint()
+        elif mtype == "SET_MODE" and msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            self._set_mode((msg.custom_mode >> 16) & 0xFF, (msg.custom_mode >> 24) & 0xFF)
+
+    def _apply_setpoint(self) -> None:
+        if self.setpoint is None:
+            return
+        kind, msg = self.setpoint
+        if kind == "local":
+            apply_local_ned(self.v, msg, timeout_s=math.inf)
+        else:
+            apply_attitude(self.v, msg)
+
+    # --- timers -------------------------------------------------------------------------------
+    def tick(self) -> None:
+        v = self.v
+        p = self.params
+        if v.armed and v.landed:
+            if not v.ever_airborne and v.now - v.armed_at > p["COM_DISARM_PRFLT"] > 0:
+                v.disarm()
+                self.text(M.MAV_SEVERITY_INFO, "Disarmed by auto preflight disarming")
+            elif v.ever_airborne and v.now - v.landed_at > p["COM_DISARM_LAND"] > 0:
+                v.disarm()
+                self.text(M.MAV_SEVERITY_INFO, "Disarmed by landing")
+        if self.main == OFFBOARD and v.now - v.last_setpoint_at > p["COM_OF_LOSS_T"]:
+            self.main, self.sub = AUTO, LOITER
+            if not v.landed:
+                v.start_hold()
+            self.text(M.MAV_SEVERITY_CRITICAL, "Failsafe: offboard control lost, switching to Hold")
+
+    def on_takeoff_done(self) -> None:
+        if self.main == AUTO and self.sub == TAKEOFF:
+            self.sub = LOITER
+
+    def rc_takeover(self, active: bool) -> None:
+        v = self.v
+        if active:
+            self.main, self.sub = POSCTL, 0
+            if not v.landed:
+                v.start_hold()
+            self.text(M.MAV_SEVERITY_INFO, "Pilot took over using sticks: Position mode")
+        elif self.main in MANUAL_MODES:
+            self.main, self.sub = AUTO, LOITER
+            if not v.landed:
+                v.start_hold()
+            self.text(M.MAV_SEVERITY_WARNING, "Manual control lost, switching to Hold")

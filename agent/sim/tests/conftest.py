@@ -1,0 +1,164 @@
+"""Run the real simulator in-process on free ports and talk to it with a plain pymavlink client."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MAVLINK20", "1")
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import replace
+
+import pytest
+from pymavlink import mavutil
+
+from agent.sim.config import SimConfig, VehicleConfig, default_fleet
+from agent.sim.control import request
+from agent.sim.server import Simulator
+
+mavutil.set_dialect("ardupilotmega")
+M = mavutil.mavlink
+SPEEDUP = 10.0
+
+
+class Client:
+    """A companion-computer stand-in: real sockets, real MAVLink, no knowledge of the simulator."""
+
+    def __init__(self, conn, sim: Simulator, index: int = 0):
+        self.conn = conn
+        self.sim = sim
+        self.index = index
+        self.sysid = index + 1
+        #: Every STATUSTEXT seen, so texts sent before an ACK are not lost while waiting for it.
+        self.texts: list[str] = []
+
+    # --- MAVLink ------------------------------------------------------------------------------
+    def wait(self, mtype: str | list[str], cond: Callable | None = None, timeout: float = 3.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            msg = self.conn.recv_match(blocking=True, timeout=0.1)
+            if msg is None:
+                continue
+            mt = msg.get_type()
+            if mt == "STATUSTEXT":
+                self.texts.append(msg.text)
+            if (mt == mtype or (isinstance(mtype, list) and mt in mtype)) and (cond is None or cond(msg)):
+                return msg
+        return None
+
+    def drain(self) -> None:
+        """Read everything pending (keeping STATUSTEXTs) so later waits see fresh messages."""
+        while True:
+            msg = self.conn.recv_match(blocking=False)
+            if msg is None:
+                return
+            if msg.get_type() == "STATUSTEXT":
+                self.texts.append(msg.text)
+
+    def text(self, fragment: str, timeout: float = 3.0) -> str | None:
+        """The first STATUSTEXT containing ``fragment`` (case-insensitive), seen or still to come."""
+        frag = fragment.lower()
+        self.drain()
+        for t in self.texts:
+            if frag in t.lower():
+                return t
+        msg = self.wait("STATUSTEXT", lambda m: frag in m.text.lower(), timeout)
+        return None if msg is None else msg.text
+
+    def long(self, command: int, *params: float, timeout: float = 3.0):
+        p = [*params, *[0.0] * (7 - len(params))]
+        self.conn.mav.command_long_send(self.sysid, 1, command, 0, *p)
+        return self.ack(command, timeout)
+
+    def int_(  # noqa: PLR0917 - COMMAND_INT's own field order
+        self, command: int, frame: int, p1=0.0, p2=0.0, p3=0.0, p4=0.0, x=0, y=0, z=0.0, timeout=3.0
+    ):
+        self.conn.mav.command_int_send(self.sysid, 1, frame, command, 0, 0, p1, p2, p3, p4, x, y, z)
+        return self.ack(command, timeout)
+
+    def ack(self, command: int, timeout: float = 3.0) -> int | None:
+        msg = self.wait("COMMAND_ACK", lambda m: m.command == command, timeout)
+        return None if msg is None else msg.result
+
+    def heartbeat(self, timeout: float = 3.0):
+        self.drain()
+        return self.wait("HEARTBEAT", lambda m: m.get_srcSystem() == self.sysid, timeout)
+
+    def set_interval(self, msg_id: int, hz: float) -> int | None:
+        return self.long(M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz if hz > 0 else -1)
+
+    # --- ground truth -------------------------------------------------------------------------
+    def control(self, **req) -> dict:
+        return request(self.sim.control.port, {"vehicle": self.index, **req})
+
+    def state(self) -> dict:
+        return self.control(query="state")
+
+    def until(self, pred: Callable[[dict], bool], timeout: float = 5.0) -> dict:
+        """Poll the true state until ``pred`` holds; fails the test on timeout."""
+        deadline = time.monotonic() + timeout
+        st = self.state()
+        while not pred(st):
+            if time.monotonic() > deadline:
+                pytest.fail(f"condition not reached; last state {st}")
+            time.sleep(0.02)
+            self.drain()
+            st = self.state()
+        return st
+
+    def wait_ready(self, timeout: float = 3.0) -> None:
+        """Past the boot-time estimator convergence (INIT_S)."""
+        self.until(lambda s: s["sim_time_s"] > 3.5, timeout)
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+def distance_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
+    dn = math.radians(lat2 - lat1) * 6378137.0
+    de = math.radians(lon2 - lon1) * 6378137.0 * math.cos(math.radians(lat1))
+    return math.hypot(dn, de)
+
+
+@pytest.fixture
+def make_sim() -> Iterator[Callable[..., tuple[Simulator, Client]]]:
+    """``make_sim(autopilot=..., transport="udp"|"tcp", **SimConfig overrides)`` -> (sim, client)."""
+    made: list[tuple[Simulator, Client]] = []
+
+    def factory(
+        autopilot: str = "px4",
+        transport: str = "udp",
+        vehicles: tuple[VehicleConfig, ...] | None = None,
+        speedup: float = SPEEDUP,
+        **overrides,
+    ):
+        vehicles = vehicles or default_fleet(1, autopilot)
+        listen = None
+        udp_base = 14540
+        if transport == "udp":
+            listen = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=255)
+            udp_base = listen.port.getsockname()[1]
+        else:
+            # Nobody listens on the UDP side: aim it at a port we own and never read.
+            listen_sink = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=255)
+            udp_base = listen_sink.port.getsockname()[1]
+        cfg = replace(
+            SimConfig(), vehicles=vehicles, speedup=speedup, udp_base=udp_base, tcp_base=0, **overrides
+        )
+        sim = Simulator(cfg)
+        sim.start()
+        if transport == "tcp":
+            listen_sink.close()
+            conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{sim.vehicles[0].tcp.port}", source_system=255)
+        else:
+            conn = listen
+        client = Client(conn, sim)
+        made.append((sim, client))
+        return sim, client
+
+    yield factory
+    for sim, client in made:
+        client.close()
+        sim.stop()

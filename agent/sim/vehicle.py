@@ -1,0 +1,316 @@
+"""A simulated vehicle's true state and its flight tasks, independent of the autopilot personality.
+
+The personality (``personalities/px4.py``, ``ardupilot.py``) decides what a MAVLink command means and
+which task to run; this module flies the task: takeoff, hold, goto, land, return to launch, velocity
+and attitude setpoints. It reports milestones (takeoff complete, touchdown) back to the personality,
+which applies the firmware's reaction (mode change, auto-disarm). Faults only flip flags here.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Callable
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from agent.sim.battery import Battery
+from agent.sim.config import VehicleConfig
+from agent.sim.geo import LocalFrame
+from agent.sim.physics import (
+    H_POSITION,
+    H_VELOCITY,
+    V_POSITION,
+    V_VELOCITY,
+    YAW_ANGLE,
+    YAW_RATE,
+    YAW_TRAVEL,
+    Kinematics,
+)
+
+TASK_IDLE = "idle"
+TASK_TAKEOFF = "takeoff"
+TASK_HOLD = "hold"
+TASK_GOTO = "goto"
+TASK_LAND = "land"
+TASK_RTL = "rtl"
+TASK_VELOCITY = "velocity"
+
+RTL_CLIMB, RTL_RETURN, RTL_LAND = "climb", "return", "land"
+
+
+class _Writer:
+    """File-like sink for pymavlink: every packed message goes to the vehicle's links."""
+
+    __slots__ = ("sink",)
+
+    def __init__(self) -> None:
+        self.sink: Callable[[bytes], None] = lambda _b: None
+
+    def write(self, buf: bytes) -> None:
+        self.sink(buf)
+
+
+class Vehicle:
+    """True simulated state. Times are simulated seconds since the simulator started."""
+
+    def __init__(self, index: int, cfg: VehicleConfig, sysid: int, seed: int):
+        self.index = index
+        self.cfg = cfg
+        self.sysid = sysid
+        self.frame = LocalFrame(cfg.lat, cfg.lon, cfg.alt)
+        self.rng = random.Random(seed * 100003 + index)
+        self.kin = Kinematics()
+        self.battery = Battery(cfg.battery)
+        self.writer = _Writer()
+        self.mav = mavlink.MAVLink(self.writer, srcSystem=sysid, srcComponent=1)
+        self.now = 0.0
+        self.boot_time = 0.0
+        self.armed = False
+        self.armed_at = 0.0
+        self.landed_at = 0.0
+        self.ever_airborne = False
+        self.home_n = self.home_e = 0.0
+        self.home_alt = cfg.alt
+        self.task = TASK_IDLE
+        self.rtl_phase = RTL_CLIMB
+        self.rtl_alt = cfg.alt
+        self.task_alt = cfg.alt
+        self.velocity_until = math.inf
+        self.cruise_speed = 5.0
+        self.takeoff_speed = 1.5
+        self.land_speed_fast = 1.0
+        self.land_speed_slow = 0.7
+        self.land_slow_alt = 5.0
+        self.satellites = 10 + self.rng.randint(0, 4)
+        # Faults: each is "active until" a sim time (inf: until cleared).
+        self.gps_lost_until = -1.0
+        self.link_down_until = -1.0
+        self.rc_until = -1.0
+        self.health_failed: dict[str, float] = {}
+        self.set_wind(cfg.wind_speed_mps, cfg.wind_direction_deg)
+        self.personality = None  # set by personalities.create()
+        self.last_setpoint_at = -math.inf
+
+    # --- derived state ------------------------------------------------------------------------
+    @property
+    def alt_amsl(self) -> float:
+        return self.frame.alt0 - self.kin.d
+
+    @property
+    def relative_alt(self) -> float:
+        return self.alt_amsl - self.home_alt
+
+    def position(self) -> tuple[float, float]:
+        return self.frame.to_global(self.kin.n, self.kin.e)
+
+    def home_position(self) -> tuple[float, float]:
+        return self.frame.to_global(self.home_n, self.home_e)
+
+    @property
+    def time_boot_ms(self) -> int:
+        return int((self.now - self.boot_time) * 1000.0) & 0xFFFFFFFF
+
+    @property
+    def landed(self) -> bool:
+        return self.kin.on_ground
+
+    def landed_state(self) -> int:
+        if self.kin.on_ground:
+            return mavlink.MAV_LANDED_STATE_ON_GROUND
+        if self.task == TASK_TAKEOFF:
+            return mavlink.MAV_LANDED_STATE_TAKEOFF
+        if self.task == TASK_LAND or (self.task == TASK_RTL and self.rtl_phase == RTL_LAND):
+            return (
+                mavlink.MAV_LANDED_STATE_IN_AIR
+                if self.relative_alt > 20
+                else mavlink.MAV_LANDED_STATE_LANDING
+            )
+        return mavlink.MAV_LANDED_STATE_IN_AIR
+
+    @property
+    def gps_ok(self) -> bool:
+        return self.gps_lost_until < self.now
+
+    @property
+    def link_up(self) -> bool:
+        return self.link_down_until < self.now
+
+    @property
+    def rc_active(self) -> bool:
+        return self.rc_until >= self.now
+
+    def failed_checks(self) -> list[str]:
+        out = [name for name, until in self.health_failed.items() if until >= self.now]
+        if not self.gps_ok and "gps" not in out:
+            out.append("gps")
+        return out
+
+    def heading_deg(self) -> float:
+        return math.degrees(self.kin.yaw) % 360.0
+
+    def set_wind(self, speed_mps: float, direction_deg: float) -> None:
+        """``direction_deg`` is where the wind blows from (meteorological convention)."""
+        to = math.radians(direction_deg + 180.0)
+        self.kin.wind_n = speed_mps * math.cos(to)
+        self.kin.wind_e = speed_mps * math.sin(to)
+        self.wind_speed = speed_mps
+        self.wind_direction = direction_deg
+
+    # --- arming -------------------------------------------------------------------------------
+    def arm(self) -> None:
+        self.armed = True
+        self.armed_at = self.now
+        self.ever_airborne = False
+        # Home is set at arming, where the vehicle stands.
+        self.home_n, self.home_e, self.home_alt = self.kin.n, self.kin.e, self.alt_amsl
+        self.kin.hold_here()
+        self.task = TASK_IDLE
+
+    def disarm(self) -> None:
+        self.armed = False
+        self.task = TASK_IDLE
+        self.kin.hold_here()
+        if self.kin.on_ground:
+            self.battery.landed_and_disarmed()
+
+    # --- flight tasks -------------------------------------------------------------------------
+    def _target_d(self, alt_amsl: float) -> float:
+        return min(0.0, self.frame.alt0 - alt_amsl)
+
+    def start_takeoff(self, alt_amsl: float) -> None:
+        k = self.kin
+        k.hold_here()
+        self.task = TASK_TAKEOFF
+        self.task_alt = alt_amsl
+        k.t_d = self._target_d(alt_amsl)
+        k.v_up_limit = self.takeoff_speed
+
+    def start_hold(self) -> None:
+        self.task = TASK_HOLD
+        self.kin.hold_here()
+
+    def start_goto(
+        self, lat: float, lon: float, alt_amsl: float, speed: float | None, yaw: float | None
+    ) -> None:
+        n, e = self.frame.to_local(lat, lon)
+        self.goto_local(n, e, alt_amsl, speed, yaw)
+
+    def goto_local(self, n: float, e: float, alt_amsl: float, speed: float | None, yaw: float | None) -> None:
+        k = self.kin
+        self.task = TASK_GOTO
+        k.h_mode, k.v_mode = H_POSITION, V_POSITION
+        k.t_n, k.t_e = n, e
+        k.t_d = self._target_d(alt_amsl)
+        k.h_speed = min(speed if speed and speed > 0 else self.cruise_speed, k.max_speed)
+        k.v_up_limit, k.v_down_limit = k.max_up, k.max_down
+        if yaw is None:
+            k.yaw_mode = YAW_TRAVEL
+        else:
+            k.yaw_mode, k.t_yaw = YAW_ANGLE, yaw
+
+    def set_yaw(self, yaw: float) -> None:
+        self.kin.yaw_mode = YAW_ANGLE
+        self.kin.t_yaw = yaw % (2 * math.pi)
+
+    def start_land(self) -> None:
+        k = self.kin
+        self.task = TASK_LAND
+        k.h_mode, k.v_mode = H_POSITION, V_VELOCITY
+        k.t_n, k.t_e = k.n, k.e
+        k.yaw_mode, k.t_yaw = YAW_ANGLE, k.yaw
+
+    def start_rtl(self, return_alt_amsl: float) -> None:
+        k = self.kin
+        self.task = TASK_RTL
+        self.rtl_alt = max(return_alt_amsl, self.alt_amsl)
+        self.rtl_phase = RTL_CLIMB
+        k.hold_here()
+        k.t_d = self._target_d(self.rtl_alt)
+
+    def set_velocity(  # noqa: PLR0917 - mirrors a setpoint message's fields
+        self, vn: float, ve: float, vd: float, yaw: float | None, yaw_rate: float | None, timeout_s: float
+    ) -> None:
+        k = self.kin
+        self.task = TASK_VELOCITY
+        k.h_mode, k.v_mode = H_VELOCITY, V_VELOCITY
+        k.t_vn, k.t_ve, k.t_vd = vn, ve, vd
+        k.v_up_limit, k.v_down_limit = k.max_up, k.max_down
+        if yaw_rate is not None:
+            k.yaw_mode, k.t_yaw_rate = YAW_RATE, yaw_rate
+        elif yaw is not None:
+            k.yaw_mode, k.t_yaw = YAW_ANGLE, yaw
+        else:
+            k.yaw_mode, k.t_yaw = YAW_ANGLE, k.yaw
+        self.velocity_until = self.now + timeout_s
+
+    def set_attitude(
+        self, roll: float, pitch: float, yaw: float | None, yaw_rate: float | None, thrust: float
+    ):
+        """Tilt maps to a body velocity (35 degrees = full speed), thrust 0.5 to hover."""
+        k = self.kin
+        full = math.radians(35.0)
+        fwd = -max(-1.0, min(1.0, pitch / full)) * k.max_speed
+        right = max(-1.0, min(1.0, roll / full)) * k.max_speed
+        c, s = math.cos(k.yaw), math.sin(k.yaw)
+        vd = -(thrust - 0.5) * 2.0 * (k.max_up if thrust > 0.5 else k.max_down)
+        self.set_velocity(fwd * c - right * s, fwd * s + right * c, vd, yaw, yaw_rate, math.inf)
+
+    # --- per step -----------------------------------------------------------------------------
+    def step(self, dt: float) -> None:
+        self.now += dt
+        k = self.kin
+        if self.task == TASK_LAND or (self.task == TASK_RTL and self.rtl_phase == RTL_LAND):
+            fast = self.relative_alt > self.land_slow_alt
+            k.t_vd = self.land_speed_fast if fast else self.land_speed_slow
+            k.v_down_limit = max(k.t_vd, 0.1)
+        elif self.task == TASK_VELOCITY and self.now >= self.velocity_until:
+            self.start_hold()
+        was_airborne = not k.on_ground
+        before = k.distance_m
+        touched = k.step(dt, self.armed)
+        if not k.on_ground:
+            self.ever_airborne = True
+        self.battery.step(dt, self.armed, k.distance_m - before)
+        if touched and was_airborne:
+            self.landed_at = self.now
+            if self.task in (TASK_LAND, TASK_RTL, TASK_TAKEOFF):
+                self.task = TASK_IDLE
+            k.hold_here()
+            if self.personality is not None:
+                self.personality.on_touchdown()
+            return
+        if self.task == TASK_TAKEOFF and self.alt_amsl >= self.task_alt - 0.1:
+            self.task = TASK_HOLD
+            if self.personality is not None:
+                self.personality.on_takeoff_done()
+        elif self.task == TASK_RTL:
+            self._rtl_step()
+
+    def _rtl_step(self) -> None:
+        k = self.kin
+        if self.rtl_phase == RTL_CLIMB and self.alt_amsl >= self.rtl_alt - 0.3:
+            self.rtl_phase = RTL_RETURN
+            self.goto_local(self.home_n, self.home_e, self.rtl_alt, self.cruise_speed, None)
+            self.task = TASK_RTL
+        elif (
+            self.rtl_phase == RTL_RETURN
+            and math.hypot(self.home_n - k.n, self.home_e - k.e) < 0.3
+            and k.ground_speed() < 0.3
+        ):
+            self.rtl_phase = RTL_LAND
+            k.h_mode, k.v_mode = H_POSITION, V_VELOCITY
+            k.t_n, k.t_e = self.home_n, self.home_e
+            k.yaw_mode, k.t_yaw = YAW_ANGLE, k.yaw
+
+    def reset_after_reboot(self) -> None:
+        """A flight controller reboot: on the ground where it was, disarmed, a new boot time."""
+        k = self.kin
+        k.d = 0.0
+        k.vn = k.ve = k.vd = k.air_n = k.air_e = 0.0
+        k.on_ground = True
+        k.hold_here()
+        self.armed = False
+        self.task = TASK_IDLE
+        self.boot_time = self.now
+        self.battery.landed_and_disarmed()
