@@ -1,0 +1,160 @@
+"""The drone agent's configuration: seed Table 4.1 plus the ground-link keys, read from YAML.
+
+A file may set any subset of the keys; the rest keep their defaults (seed §4.1.2). Everything is
+validated against :data:`CONFIG_SCHEMA` before the agent touches the flight controller, so a typo
+("telemetryRate") or a dangerous value (a negative takeoff altitude) stops the agent at start with
+one line naming the file and the key, instead of surfacing mid-flight.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from jsonschema import Draft202012Validator
+
+from agent.protocol.schemas import LINK_LOSS_ACTIONS
+
+_TOPIC = {"type": "string", "pattern": r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$"}
+
+#: Connection strings accepted for ``port``: udp://[host][:port], tcp://host:port,
+#: serial:///dev/device[:baud] (seed §4.1.2).
+PORT_PATTERN = (
+    r"^(udp://[A-Za-z0-9_.-]*(:[0-9]{1,5})?"
+    r"|tcp://[A-Za-z0-9_.-]+:[0-9]{1,5}"
+    r"|serial://(/[A-Za-z0-9_.-]+)+(:[0-9]{3,7})?)$"
+)
+
+DEFAULTS: dict[str, Any] = {
+    "port": "udp://:14540",
+    "telemetryTopic": "/telem",
+    "commandTopic": "/cmd",
+    "statusTopic": "/status",
+    "telemetryRateMs": 1000,
+    "acceptanceRadius": 0.5,
+    "takeoffAltitude": 15.0,
+    "returnAltitude": 15.0,
+    "maxSpeed": 5.0,
+    "heartbeatTopic": "/ground_heartbeat",
+    "sensorTopic": "/sensors",
+    "linkLossTimeoutS": 15.0,
+    "linkLossAction": "return",
+    "connectTimeoutS": 10.0,
+}
+
+CONFIG_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "properties": {
+        "port": {"type": "string", "pattern": PORT_PATTERN},
+        "telemetryTopic": _TOPIC,
+        "commandTopic": _TOPIC,
+        "statusTopic": _TOPIC,
+        "heartbeatTopic": _TOPIC,
+        "sensorTopic": _TOPIC,
+        # 10 ms (100 Hz) is far above what a ground station can use; one minute is the other end.
+        "telemetryRateMs": {"type": "integer", "minimum": 10, "maximum": 60_000},
+        "acceptanceRadius": {"type": "number", "exclusiveMinimum": 0, "maximum": 100},
+        "takeoffAltitude": {"type": "number", "exclusiveMinimum": 0, "maximum": 1_000},
+        "returnAltitude": {"type": "number", "minimum": 0, "maximum": 1_000},
+        "maxSpeed": {"type": "number", "exclusiveMinimum": 0, "maximum": 50},
+        # 0 disables the link-loss action.
+        "linkLossTimeoutS": {"type": "number", "minimum": 0, "maximum": 3_600},
+        "linkLossAction": {"enum": list(LINK_LOSS_ACTIONS)},
+        "connectTimeoutS": {"type": "number", "exclusiveMinimum": 0, "maximum": 3_600},
+    },
+    "additionalProperties": False,
+}
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used; the message names the file and the key."""
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """The validated configuration, with units in the attribute names."""
+
+    port: str
+    telemetry_topic: str
+    command_topic: str
+    status_topic: str
+    heartbeat_topic: str
+    sensor_topic: str
+    telemetry_rate_ms: int
+    acceptance_radius_m: float
+    takeoff_altitude_m: float
+    return_altitude_m: float
+    max_speed_mps: float
+    link_loss_timeout_s: float
+    link_loss_action: str
+    connect_timeout_s: float
+
+    @classmethod
+    def from_mapping(cls, values: dict[str, Any]) -> AgentConfig:
+        """Build from wire-named keys (already validated and merged with the defaults)."""
+        return cls(
+            port=values["port"],
+            telemetry_topic=values["telemetryTopic"],
+            command_topic=values["commandTopic"],
+            status_topic=values["statusTopic"],
+            heartbeat_topic=values["heartbeatTopic"],
+            sensor_topic=values["sensorTopic"],
+            telemetry_rate_ms=int(values["telemetryRateMs"]),
+            acceptance_radius_m=float(values["acceptanceRadius"]),
+            takeoff_altitude_m=float(values["takeoffAltitude"]),
+            return_altitude_m=float(values["returnAltitude"]),
+            max_speed_mps=float(values["maxSpeed"]),
+            link_loss_timeout_s=float(values["linkLossTimeoutS"]),
+            link_loss_action=values["linkLossAction"],
+            connect_timeout_s=float(values["connectTimeoutS"]),
+        )
+
+
+_VALIDATOR = Draft202012Validator(CONFIG_SCHEMA)
+
+
+def validate_config(values: Any, source: str = "configuration") -> AgentConfig:
+    """Merge ``values`` over the defaults and validate; raises :class:`ConfigError`."""
+    if values is None:
+        values = {}
+    if not isinstance(values, dict):
+        raise ConfigError(f"{source}: must be a mapping of keys to values, not {type(values).__name__}")
+    for key, value in values.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ConfigError(f"{source}: key {key}: must be a finite number, not {value}")
+    errors = sorted(_VALIDATOR.iter_errors(values), key=lambda e: [str(p) for p in e.absolute_path])
+    if errors:
+        error = errors[0]
+        if error.validator == "additionalProperties":
+            unknown = sorted(str(k) for k in set(error.instance) - set(CONFIG_SCHEMA["properties"]))
+            raise ConfigError(
+                f"{source}: unknown key {', '.join(unknown)} (known keys: {', '.join(DEFAULTS)})"
+            )
+        key = ".".join(str(p) for p in error.absolute_path) or "?"
+        raise ConfigError(f"{source}: key {key}: {error.message}")
+    return AgentConfig.from_mapping({**DEFAULTS, **values})
+
+
+def load_config(path: str | Path | None) -> AgentConfig:
+    """Read a YAML file (or only the defaults when ``path`` is None)."""
+    if path is None:
+        return validate_config({})
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ConfigError(f"{source}: cannot read the file: {reason}") from None
+    try:
+        values = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        where = ""
+        mark = getattr(exc, "problem_mark", None)
+        if mark is not None:
+            where = f" at line {mark.line + 1}, column {mark.column + 1}"
+        problem = getattr(exc, "problem", None) or "syntax error"
+        raise ConfigError(f"{source}: invalid YAML{where}: {problem}") from None
+    return validate_config(values, source)

@@ -1,0 +1,29 @@
+"""``python -m agent`` start-up: no flight controller within connectTimeoutS exits with status 1."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_it_exits_with_status_1_when_no_flight_controller_answers(tmp_path: Path) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind(("127.0.0.1", 0))  # a port nobody sends to
+        port = sock.getsockname()[1]
+    cfg = tmp_path / "cfg.yml"
+    cfg.write_text(f"port: udp://127.0.0.1:{port}\nconnectTimeoutS: 0.5\n")
+    result = subprocess.run(
+        [sys.executable, "-m", "agent", "drone01", "-c", str(cfg)],
+        check=False,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 1
+    last = result.stderr.strip().splitlines()[-1]
+    assert last == f"agent: drone01: no flight controller on udp://127.0.0.1:{port} within 0.5 s"
