@@ -112,6 +112,26 @@ CHANNEL_LAYERS = {
     },
 }
 
+# Caches: the API's command throttle counts there, so several web processes must share one: Redis
+# whenever REDIS_URL is given (a deployment, ./fleetdeck run), process memory otherwise (tests).
+if env_str("REDIS_URL", ""):
+    CACHES = {
+        "default": {
+            "BACKEND": "django.core.cache.backends.redis.RedisCache",
+            "LOCATION": REDIS_URL,
+            "KEY_PREFIX": "fd-cache",
+        }
+    }
+
+# Live push (fleet.live): per websocket client, at most FLEETDECK_WS_MAX_RATE_HZ telemetry frames a
+# second per drone, batches at least FLEETDECK_WS_MIN_GAP_MS apart, at most FLEETDECK_WS_MAX_BACKLOG
+# telemetry frames waiting (then the oldest is dropped and counted) and FLEETDECK_WS_MAX_EVENTS
+# events waiting (then the client is disconnected with 4008: events are never dropped).
+FLEETDECK_WS_MAX_RATE_HZ = env_float("FLEETDECK_WS_MAX_RATE_HZ", 5.0, minimum=0.1, maximum=100.0)
+FLEETDECK_WS_MIN_GAP_MS = env_float("FLEETDECK_WS_MIN_GAP_MS", 20.0, minimum=0.0, maximum=10_000.0)
+FLEETDECK_WS_MAX_BACKLOG = env_int("FLEETDECK_WS_MAX_BACKLOG", 50, minimum=1)
+FLEETDECK_WS_MAX_EVENTS = env_int("FLEETDECK_WS_MAX_EVENTS", 10_000, minimum=1)
+
 CELERY_BROKER_URL = env_str("CELERY_BROKER_URL", REDIS_URL)
 CELERY_RESULT_BACKEND = env_str("CELERY_RESULT_BACKEND", REDIS_URL)
 CELERY_TASK_ACKS_LATE = True
@@ -156,6 +176,12 @@ SPECTACULAR_SETTINGS = {
     # and telemetry shapes are published as the protocol defines them, not retyped.
     "OAS_VERSION": "3.1.0",
     "SERVE_PERMISSIONS": ["rest_framework.permissions.AllowAny"],
+    "ENUM_NAME_OVERRIDES": {
+        "DroneState": "fleet.api.serializers.DRONE_STATES",
+        "DroneError": "fleet.api.serializers.DRONE_ERRORS",
+        "DroneWarning": "fleet.api.serializers.DRONE_WARNINGS",
+        "ConflictCode": "fleet.api.serializers.CONFLICT_CODES",
+    },
     "POSTPROCESSING_HOOKS": [
         "drf_spectacular.hooks.postprocess_schema_enums",
         "fleet.api.openapi.add_protocol_components",

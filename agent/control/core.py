@@ -354,13 +354,17 @@ class CommandCore:
         queued goto, the ground link."""
         state = self.fc.state()
         prev, self._prev = self._prev, state
-        if not state.connected:
+        # A reboot can be quicker than the heartbeat watchdog: a new link session while we were
+        # connected is a disconnect followed by a connect all the same.
+        rebooted = prev is not None and prev.connected and state.link_sessions != prev.link_sessions
+        if not state.connected or rebooted:
             if prev is not None and prev.connected:
                 self._system("disconnect")
                 self._interrupt(DISCONNECTED)
                 self._reset_expectations()
-            return
-        if prev is None or not prev.connected:
+            if not state.connected:
+                return
+        if prev is None or not prev.connected or rebooted:
             self._system("connect")
             self._reset_expectations()
             prev = state  # no transitions across a (re)connection: an FC reboot is not a mode change

@@ -113,13 +113,16 @@ class StateDecoder:
 
     def set_connected(self, connected: bool) -> VehicleState:
         with self._lock:
-            self._state = replace(self._state, connected=connected)
+            sessions = self._state.link_sessions + (connected and not self._state.connected)
+            self._state = replace(self._state, connected=connected, link_sessions=sessions)
             return self._state
 
     def forget_home(self) -> VehicleState:
-        """After a reboot the old home is stale until the autopilot sends a new one."""
+        """After a reboot the old home is stale until the autopilot sends a new one; the reboot
+        also starts a new link session."""
         with self._lock:
-            self._state = self._with_health(replace(self._state, home=None))
+            state = replace(self._state, home=None, link_sessions=self._state.link_sessions + 1)
+            self._state = self._with_health(state)
             return self._state
 
     def refresh_mode(self) -> VehicleState:

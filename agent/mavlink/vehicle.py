@@ -51,6 +51,9 @@ class VehicleState:
     health_failures: tuple[str, ...] = field(default_factory=tuple)
     #: The autopilot says it would accept an arm command now.
     ready_to_arm: bool = False
+    #: Incremented at every link-up: first connection, reconnection, and a reboot detected from
+    #: the boot time going backwards (which can be too quick for the heartbeat watchdog to see).
+    link_sessions: int = 0
     #: Monotonic time (s) of the last message from the flight controller.
     last_message_monotonic_s: float = 0.0
 

@@ -13,7 +13,10 @@ from typing import Any
 #: Largest JSON payload accepted on any topic, in bytes; larger messages are dropped and counted.
 MAX_MESSAGE_BYTES = 64 * 1024
 
-DRONE_ID_PATTERN = r"^[A-Za-z0-9_.-]{1,64}$"
+#: ``(?![\s\S])`` instead of ``$``: Python's ``$`` also matches before a trailing newline, so
+#: "drone01\n" would pass; the lookahead means "end of string" in both ECMA and Python regexes.
+DRONE_ID_CHARS = r"[A-Za-z0-9_.-]{1,64}"
+DRONE_ID_PATTERN = rf"^{DRONE_ID_CHARS}(?![\s\S])"
 
 ACTION_COMMANDS = ("arm", "disarm", "takeoff", "land", "goto", "return")
 OFFBOARD_COMMANDS = (

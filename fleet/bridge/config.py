@@ -1,0 +1,70 @@
+"""Settings of the bridge process beyond the domain's :class:`FleetSettings`, from the environment.
+
+Each value may also be given as a Django setting of the same name (tests and deployments that
+prefer settings files); the environment parsers of :mod:`webapp.env` refuse bad values.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from django.conf import settings as django_settings
+from django.core.exceptions import ImproperlyConfigured
+
+from fleet.domain.settings import FleetSettings, SettingsError
+from webapp.env import env_int, env_str
+
+DEFAULT_MISSION_END_HOOK = "fleet.bridge.hooks.log_mission_end"
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    fleet: FleetSettings
+    redis_url: str
+    #: Dotted path of ``hook(event: MissionEndRequested) -> None``, called for every request to end
+    #: a mission (the mission side of a later issue plugs in here); runs on its own thread.
+    mission_end_hook: str = DEFAULT_MISSION_END_HOOK
+    #: Minimum ms between two history rows of one drone (0 keeps every message). At 1,000 drones
+    #: at 5 Hz every message would be 430 million rows a day; one a second is enough to replay.
+    history_interval_ms: int = 1000
+    #: How often history and log rows are bulk-inserted.
+    db_flush_ms: int = 1000
+    #: DDS history depth of the telemetry subscription: one second of the 5,000 msg/s target.
+    telemetry_depth: int = 5000
+    #: Depth of the status and sensor subscriptions.
+    status_depth: int = 1000
+    #: TTL of ``fd:bridge:alive`` (refreshed every second).
+    alive_ttl_s: int = 3
+    #: Messages waiting for the ingest thread beyond which new ones are dropped (and counted)
+    #: instead of growing memory without bound.
+    max_backlog: int = 200_000
+
+    @classmethod
+    def load(cls, environ: Mapping[str, str] | None = None) -> BridgeConfig:
+        env = dict(os.environ if environ is None else environ)
+        for name in (
+            "FLEETDECK_MISSION_END_HOOK",
+            "FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS",
+            "FLEETDECK_BRIDGE_DB_FLUSH_MS",
+            "FLEETDECK_BRIDGE_TELEMETRY_DEPTH",
+            "FLEETDECK_BRIDGE_STATUS_DEPTH",
+            "FLEETDECK_BRIDGE_MAX_BACKLOG",
+        ):
+            if name not in env and hasattr(django_settings, name):
+                env[name] = str(getattr(django_settings, name))
+        try:
+            fleet = FleetSettings.from_environ(env)
+        except (SettingsError, ValueError) as exc:
+            raise ImproperlyConfigured(str(exc)) from None
+        return cls(
+            fleet=fleet,
+            redis_url=django_settings.REDIS_URL,
+            mission_end_hook=env_str("FLEETDECK_MISSION_END_HOOK", DEFAULT_MISSION_END_HOOK, env),
+            history_interval_ms=env_int("FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS", 1000, env, minimum=0),
+            db_flush_ms=env_int("FLEETDECK_BRIDGE_DB_FLUSH_MS", 1000, env, minimum=10),
+            telemetry_depth=env_int("FLEETDECK_BRIDGE_TELEMETRY_DEPTH", 5000, env, minimum=1),
+            status_depth=env_int("FLEETDECK_BRIDGE_STATUS_DEPTH", 1000, env, minimum=1),
+            max_backlog=env_int("FLEETDECK_BRIDGE_MAX_BACKLOG", 200_000, env, minimum=100),
+        )

@@ -1,0 +1,339 @@
+"""The ingest thread: the one thread that touches the :class:`StatusUpdater`.
+
+ROS 2 callbacks, the command pump and the monitor only queue work here; this thread decodes each
+message, applies it, and turns what changed into writes: the drone's telemetry and record to Redis,
+every event to ``fd:events`` (and command statuses to ``fd:cmd:<cmdId>``), log lines and telemetry
+history to the database, mission-end requests to the mission side's hook.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import queue
+import threading
+import time
+import uuid
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from agent.protocol import codec
+from fleet.bridge import intake, keys
+from fleet.bridge.counters import Counters, RateLimitedLog
+from fleet.bridge.db_writer import DbWriter, ms_to_datetime
+from fleet.bridge.hooks import HookRunner
+from fleet.bridge.redis_writer import RedisWriter
+from fleet.domain.errors import CommandNotAdmitted, FleetDomainError, MessageRejected
+from fleet.domain.events import (
+    GROUND_SOURCE,
+    CommandSource,
+    CommandUpdate,
+    CriticalBatteryReturn,
+    Event,
+    LogLine,
+    MissionEndRequested,
+    SourceKind,
+    event_to_dict,
+)
+from fleet.domain.updater import StatusUpdater
+
+log = logging.getLogger("fleet.bridge.ingest")
+
+#: Who caused the events of one piece of work, for log lines without a command source:
+#: (source_kind, source_name, mission_id).
+Origin = tuple[str, str, str | None]
+_STOP = ("stop",)
+
+
+def source_from_dict(data: Any) -> CommandSource:
+    """The ``source`` of a queued command, as the fleet client writes it."""
+    if not isinstance(data, dict) or not isinstance(data.get("name"), str):
+        raise ValueError(f"source must be an object with kind and name, not {data!r}")
+    return CommandSource(SourceKind(data.get("kind")), data["name"], data.get("missionId"))
+
+
+def dumps(obj: Any) -> str:
+    return json.dumps(obj, separators=(",", ":"))
+
+
+class Ingest:
+    def __init__(
+        self,
+        updater: StatusUpdater,
+        redis_writer: RedisWriter,
+        db_writer: DbWriter,
+        hooks: HookRunner,
+        counters: Counters,
+        *,
+        publish_command: Callable[[str], None],
+        history_interval_ms: int = 1000,
+        max_backlog: int = 200_000,
+    ):
+        self.updater = updater
+        self._redis = redis_writer
+        self._db = db_writer
+        self._hooks = hooks
+        self._counters = counters
+        self._publish_command = publish_command
+        self._history_interval = history_interval_ms
+        self._max_backlog = max_backlog
+        self._queue: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
+        self._written: dict[str, int] = {}
+        self._last_history: dict[str, int] = {}
+        self._drops = RateLimitedLog(log)
+        self._thread = threading.Thread(target=self._run, name="ingest", daemon=True)
+        self._handlers: dict[str, Callable[..., None]] = {
+            "telemetry": self._on_telemetry,
+            "status": self._on_status,
+            "sensor": self._on_sensor,
+            "command": self._on_command,
+            "request": self._on_request,
+            "tick": self._on_tick,
+        }
+
+    # -- producers (any thread; never block) -----------------------------------------------------
+
+    def submit_message(self, kind: str, raw: str) -> None:
+        """A ROS 2 payload of ``kind``; stamped with the ground's receive time here."""
+        received_ms = time.time_ns() // 1_000_000
+        self._counters.incr(f"received.{kind}")
+        if self._queue.qsize() >= self._max_backlog:
+            self._counters.incr(f"dropped.{kind}.backlog")
+            self._drops.log(logging.ERROR, "backlog", f"ingest backlog of {self._max_backlog} full: dropping")
+            return
+        self._queue.put((kind, raw, received_ms))
+
+    def submit_command(self, payload: Any) -> None:
+        self._queue.put(("command", payload))
+
+    def submit_request(self, payload: Any) -> None:
+        self._queue.put(("request", payload))
+
+    def submit_tick(self) -> None:
+        self._queue.put(("tick",))
+
+    def backlog(self) -> int:
+        return self._queue.qsize()
+
+    # -- lifecycle -------------------------------------------------------------------------------
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self, timeout_s: float = 10.0) -> None:
+        """Process what is queued, then stop."""
+        self._queue.put(_STOP)
+        self._thread.join(timeout_s)
+
+    def restore(self, records: Iterable[dict[str, Any]]) -> None:
+        """Before :meth:`start`: reload the drones a previous bridge wrote."""
+        self.updater.restore(records)
+        for drone_id, drone in self.updater.drones.items():
+            self._written[drone_id] = drone.revision
+
+    def _run(self) -> None:
+        while (item := self._queue.get()) is not _STOP:
+            try:
+                self._handlers[item[0]](*item[1:])
+            except Exception:  # never let one message end the bridge; count and log it in full
+                self._counters.incr(f"errors.{item[0]}")
+                self._drops.log(
+                    logging.ERROR, f"crash-{item[0]}", f"internal error handling {item[0]}", exc_info=True
+                )
+
+    # -- messages from the drones ----------------------------------------------------------------
+
+    def _drop(self, kind: str, reason: str, detail: str, drone_id: str | None = None) -> None:
+        self._counters.incr(f"dropped.{kind}.{reason}")
+        who = f"{drone_id} - " if drone_id else ""
+        self._drops.log(
+            logging.WARNING, f"{kind}.{reason}", f"{who}dropped {kind} message ({reason}): {detail}"
+        )
+
+    def _decode(self, kind: str, raw: str) -> dict[str, Any] | None:
+        try:
+            return intake.decode(kind, raw)
+        except intake.Dropped as exc:
+            self._drop(kind, exc.reason, exc.detail[:300], exc.drone_id)
+            return None
+
+    def _apply(
+        self, kind: str, msg: dict[str, Any], apply: Callable[[dict[str, Any]], list[Event]]
+    ) -> list[Event] | None:
+        try:
+            return apply(msg)
+        except MessageRejected as exc:
+            self._drop(kind, exc.code, exc.detail, msg.get("droneId"))
+            return None
+
+    def _on_telemetry(self, raw: str, received_ms: int) -> None:
+        msg = self._decode("telemetry", raw)
+        if msg is None:
+            return
+        events = self._apply("telemetry", msg, self.updater.apply_telemetry)
+        if events is None:
+            return
+        drone_id = msg["droneId"]
+        self._redis.put_telemetry(drone_id, raw, received_ms)
+        if received_ms - self._last_history.get(drone_id, -(2**62)) >= self._history_interval:
+            self._last_history[drone_id] = received_ms
+            mission = self.updater.drones[drone_id].mission_id
+            self._db.put_sample(drone_id, msg["timestamp"], mission, msg)
+        self._after((drone_id,), events, ("drone", drone_id, None))
+
+    def _on_status(self, raw: str, received_ms: int) -> None:
+        msg = self._decode("status", raw)
+        if msg is None:
+            return
+        events = self._apply("status", msg, self.updater.apply_status)
+        if events is None:
+            return
+        drone_id = msg["droneId"]
+        # A status moves lastMessage without always bumping the revision: rewrite the record.
+        self._written.pop(drone_id, None)
+        self._after((drone_id,), events, ("drone", drone_id, None), status=msg)
+
+    def _on_sensor(self, raw: str, received_ms: int) -> None:
+        msg = self._decode("sensor", raw)
+        if msg is None:
+            return
+        events = self._apply("sensor", msg, self.updater.apply_sensor)
+        if events is None:
+            return
+        drone_id = msg["droneId"]
+        # Sensor values change without a revision bump; the record carries them (sensor_data()).
+        self._written.pop(drone_id, None)
+        self._after((drone_id,), events, ("drone", drone_id, None))
+
+    # -- the ground's own work -------------------------------------------------------------------
+
+    def _on_tick(self) -> None:
+        events = self.updater.tick()
+        self._after(list(self.updater.drones), events, ("ground", "monitor", None))
+
+    def _on_command(self, payload: Any) -> None:
+        message = payload.get("message") if isinstance(payload, dict) else None
+        cmd_id = message.get("cmdId") if isinstance(message, dict) else None
+        try:
+            message = codec.validate_command(message)
+            source = source_from_dict(payload.get("source"))
+        except (codec.ProtocolError, ValueError) as exc:
+            self._drop("command", "invalid", str(exc)[:300])
+            self._fail_command(cmd_id, message, f"invalid command: {exc}")
+            return
+        self._send(message, source)
+
+    def _send(self, message: dict[str, Any], source: CommandSource) -> None:
+        drone_id = message["droneId"]
+        try:
+            events = self.updater.record_command(message, source)
+        except FleetDomainError as exc:
+            self._drop("command", exc.code, exc.detail, drone_id)
+            self._fail_command(message.get("cmdId"), message, exc.detail)
+            return
+        self._publish_command(codec.encode(message))
+        self._counters.incr("sent.command")
+        self._after((drone_id,), events, (str(source.kind), source.name, source.mission_id))
+
+    def _fail_command(self, cmd_id: Any, message: Any, reason: str) -> None:
+        """Tell a waiter on the command that the bridge did not send it."""
+        if not isinstance(cmd_id, str):
+            return
+        body = message if isinstance(message, dict) else {}
+        status = {
+            "droneId": body.get("droneId"),
+            "timestamp": codec.now_ms(),
+            "command": body.get("cmd"),
+            "cmdId": cmd_id,
+            "state": "failure",
+            "reason": reason,
+            "terminal": True,
+            "notSent": True,
+        }
+        self._redis.put_publish(keys.cmd_channel(cmd_id), dumps(status))
+
+    def _on_request(self, payload: Any) -> None:
+        """Mission assignment requests of the fleet client: assign or release, answered on the
+        request's reply list with ``{"ok": true}`` or ``{"ok": false, "error": {...}}``."""
+        if not isinstance(payload, dict) or not isinstance(payload.get("reply"), str):
+            self._drop("request", "invalid", repr(payload)[:300])
+            return
+        op, drone_id, mission_id = payload.get("op"), payload.get("droneId"), payload.get("missionId")
+        if (
+            op not in ("assign", "release")
+            or not isinstance(drone_id, str)
+            or not isinstance(mission_id, str)
+        ):
+            self._drop("request", "invalid", repr(payload)[:300])
+            self._redis.put_reply(
+                payload["reply"],
+                dumps({"ok": False, "error": {"code": "invalid_request", "detail": repr(payload)}}),
+            )
+            return
+        apply = self.updater.assign_mission if op == "assign" else self.updater.release_mission
+        try:
+            events = apply(drone_id, mission_id)
+        except CommandNotAdmitted as exc:
+            self._redis.put_reply(payload["reply"], dumps({"ok": False, "error": exc.to_dict()}))
+            return
+        self._after((drone_id,), events, ("mission", mission_id, mission_id))
+        self._redis.put_reply(payload["reply"], dumps({"ok": True}))
+
+    # -- dispatch --------------------------------------------------------------------------------
+
+    def _after(
+        self,
+        drone_ids: Iterable[str],
+        events: list[Event],
+        origin: Origin,
+        status: dict[str, Any] | None = None,
+    ) -> None:
+        """Records whose revision moved, then the events: a waiter woken by an event that reads
+        the record sees the change."""
+        drones = self.updater.drones
+        for drone_id in drone_ids:
+            drone = drones.get(drone_id)
+            if drone is not None and self._written.get(drone_id) != drone.revision:
+                self._written[drone_id] = drone.revision
+                self._redis.put_record(drone_id, dumps(drone.to_record()))
+        for event in events:
+            self._dispatch(event, origin, status)
+
+    def _dispatch(self, event: Event, origin: Origin, status: dict[str, Any] | None) -> None:
+        self._redis.put_publish(keys.EVENTS, dumps(event_to_dict(event)))
+        if isinstance(event, LogLine):
+            self._db.put_log(self._log_row(event, origin))
+        elif isinstance(event, CommandUpdate):
+            if event.cmd_id is not None:
+                body = dict(status) if status is not None else {"droneId": event.drone_id}
+                body["terminal"] = event.terminal
+                self._redis.put_publish(keys.cmd_channel(event.cmd_id), dumps(body))
+        elif isinstance(event, MissionEndRequested):
+            self._hooks.submit(event)
+        elif isinstance(event, CriticalBatteryReturn):
+            message = {
+                "droneId": event.drone_id,
+                "timestamp": codec.now_ms(),
+                "cmdId": f"ground-{uuid.uuid4().hex[:12]}",
+                "mode": "action",
+                "cmd": "return",
+            }
+            self._send(message, GROUND_SOURCE)
+
+    def _log_row(self, event: LogLine, origin: Origin) -> dict[str, Any]:
+        drone = self.updater.drones.get(event.drone_id)
+        if event.source is not None:
+            kind, name, mission = str(event.source.kind), event.source.name, event.source.mission_id
+        else:
+            kind, name, mission = origin
+        if mission is None and drone is not None:
+            mission = drone.mission_id
+        return {
+            "timestamp": ms_to_datetime(event.at_ms),
+            "drone_id": event.drone_id,
+            "level": event.level.name,
+            "text": event.text,
+            "source_kind": kind,
+            "source_name": name,
+            "mission_id": mission,
+        }

@@ -1,0 +1,32 @@
+"""Redis key names shared by the bridge and the fleet client (docs/ground-contract.md)."""
+
+from __future__ import annotations
+
+PREFIX = "fd:"
+DRONES = f"{PREFIX}drones"
+COMMANDS = f"{PREFIX}commands"
+#: Mission assignment requests (assign/release), answered on the request's ``reply`` list.
+REQUESTS = f"{PREFIX}requests"
+EVENTS = f"{PREFIX}events"
+COUNTERS = f"{PREFIX}bridge:counters"
+ALIVE = f"{PREFIX}bridge:alive"
+
+
+def record(drone_id: str) -> str:
+    return f"{PREFIX}drone:{drone_id}:record"
+
+
+def telem(drone_id: str) -> str:
+    return f"{PREFIX}drone:{drone_id}:telem"
+
+
+def telem_channel(drone_id: str) -> str:
+    return f"{PREFIX}telem:{drone_id}"
+
+
+def cmd_channel(cmd_id: str) -> str:
+    return f"{PREFIX}cmd:{cmd_id}"
+
+
+def reply(request_id: str) -> str:
+    return f"{PREFIX}reply:{request_id}"

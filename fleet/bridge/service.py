@@ -1,0 +1,203 @@
+"""Wires the bridge's threads together, starts them in order and stops them flushing everything."""
+
+from __future__ import annotations
+
+import json
+import logging
+import signal
+import threading
+from typing import Any
+
+import redis
+
+from fleet.bridge import keys
+from fleet.bridge.config import BridgeConfig
+from fleet.bridge.counters import Counters
+from fleet.bridge.db_writer import DbWriter
+from fleet.bridge.hooks import HookRunner, load_hook
+from fleet.bridge.ingest import Ingest
+from fleet.bridge.monitor import Monitor
+from fleet.bridge.pump import CommandPump
+from fleet.bridge.redis_writer import RedisWriter
+from fleet.domain.updater import StatusUpdater
+
+log = logging.getLogger("fleet.bridge")
+
+
+class BridgeStartError(RuntimeError):
+    """The bridge cannot start (Redis unreachable, bad configuration)."""
+
+
+def load_records(client: redis.Redis) -> list[dict[str, Any]]:
+    """The drones a previous bridge wrote, each record refreshed with its latest telemetry (the
+    record is only rewritten when the drone's info changes)."""
+    drone_ids = sorted(client.smembers(keys.DRONES))
+    if not drone_ids:
+        return []
+    raw_records = client.mget([keys.record(d) for d in drone_ids])
+    raw_telem = client.mget([keys.telem(d) for d in drone_ids])
+    records = []
+    for drone_id, raw, telem_raw in zip(drone_ids, raw_records, raw_telem, strict=True):
+        if raw is None:
+            continue
+        try:
+            record = json.loads(raw)
+            if telem_raw is not None:
+                telem = json.loads(telem_raw)
+                received = telem.pop("receivedMs", None)
+                record["telem"] = telem
+                if isinstance(received, int) and received > (record.get("lastMessage") or 0):
+                    record["lastMessage"] = received
+        except (ValueError, AttributeError) as exc:
+            log.warning("%s - ignoring the unreadable saved record: %s", drone_id, exc)
+            continue
+        records.append(record)
+    return records
+
+
+class Bridge:
+    """The whole bridge; :meth:`run` for the command, :meth:`start`/:meth:`stop` for tests."""
+
+    def __init__(self, config: BridgeConfig):
+        self.config = config
+        self.counters = Counters()
+        self._stopped = threading.Event()
+        self._ros_stop = threading.Event()
+        self._started = False
+
+    def start(self) -> None:
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from fleet.bridge.node import BridgeNode
+
+        cfg, fleet = self.config, self.config.fleet
+        writer_conn = redis.Redis.from_url(cfg.redis_url, decode_responses=True)
+        try:
+            writer_conn.ping()
+            records = load_records(writer_conn)
+        except redis.RedisError as exc:
+            raise BridgeStartError(f"cannot reach Redis at {cfg.redis_url}: {exc}") from None
+        hook = load_hook(cfg.mission_end_hook)
+
+        self.redis_writer = RedisWriter(writer_conn, self.counters)
+        self.db_writer = DbWriter(self.counters, cfg.db_flush_ms)
+        self.hooks = HookRunner(hook)
+        self.updater = StatusUpdater(fleet)
+        self.ingest = Ingest(
+            self.updater,
+            self.redis_writer,
+            self.db_writer,
+            self.hooks,
+            self.counters,
+            publish_command=self._publish_command,
+            history_interval_ms=cfg.history_interval_ms,
+            max_backlog=cfg.max_backlog,
+        )
+        self.ingest.restore(records)
+        for part in (self.redis_writer, self.db_writer, self.hooks, self.ingest):
+            part.start()
+
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = BridgeNode(
+            fleet,
+            self.ingest,
+            self.counters,
+            telemetry_depth=cfg.telemetry_depth,
+            status_depth=cfg.status_depth,
+            context=self._context,
+        )
+        self._executor = EventsExecutor(context=self._context)
+        self._executor.add_node(self.node)
+        self._spin_thread = threading.Thread(target=self._spin, name="ros", daemon=True)
+        self._spin_thread.start()
+
+        pump_conn = redis.Redis.from_url(cfg.redis_url, decode_responses=True)
+        self.pump = CommandPump(pump_conn, self.ingest, self.counters)
+        self.monitor = Monitor(
+            self.ingest,
+            self.redis_writer,
+            self.counters,
+            self.node.publish_heartbeat,
+            monitor_period_ms=fleet.monitor_period_ms,
+            heartbeat_period_ms=fleet.heartbeat_period_ms,
+            alive_ttl_s=cfg.alive_ttl_s,
+        )
+        self.pump.start()
+        self.monitor.start()
+        self._started = True
+        log.info(
+            "Bridge %r running: %d drone(s) restored; telemetry on %s, statuses on %s, sensors on %s, "
+            "commands on %s, heartbeat on %s every %d ms",
+            fleet.node_name,
+            len(records),
+            fleet.telem_topic,
+            fleet.status_topic,
+            fleet.sensors_topic,
+            fleet.cmd_topic,
+            fleet.heartbeat_topic,
+            fleet.heartbeat_period_ms,
+        )
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        # spin_once in a loop, not spin(): EventsExecutor.spin() cannot be ended from another
+        # thread (shutdown() and a Future both deadlock in rclpy 9.1), this loop ends on a flag.
+        try:
+            while not self._ros_stop.is_set():
+                self._executor.spin_once(timeout_sec=0.2)
+        except ExternalShutdownException:
+            pass
+        except Exception:  # the executor thread dying must stop the process, not leave it deaf
+            log.exception("ROS 2 executor failed; stopping the bridge")
+            self._stopped.set()
+
+    def _publish_command(self, payload: str) -> None:
+        self.node.publish_command(payload)
+
+    def request_stop(self, *_: Any) -> None:
+        self._stopped.set()
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        return self._stopped.wait(timeout_s)
+
+    def stop(self) -> None:
+        """No new input first (commands, ROS 2), then drain every queue in order."""
+        if not self._started:
+            return
+        self._started = False
+        import rclpy
+
+        self.pump.stop()
+        self.monitor.stop()
+        # Executor first (it ends spin()), then the node, then the context: shutting the context
+        # down while spinning deadlocks in destroy_node.
+        self._ros_stop.set()
+        self._spin_thread.join(5)
+        self._executor.shutdown(timeout_sec=5)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self._context)
+        self.ingest.stop()
+        self.hooks.stop()
+        self.monitor.flush_counters()
+        self.redis_writer.stop()
+        self.db_writer.stop()
+        try:
+            redis.Redis.from_url(self.config.redis_url).delete(keys.ALIVE)
+        except redis.RedisError as exc:
+            log.warning("could not clear %s: %s", keys.ALIVE, exc)
+        log.info("Bridge stopped: %s", json.dumps(self.counters.totals(), sort_keys=True))
+
+    def run(self) -> None:
+        """Start, serve until SIGINT/SIGTERM, stop cleanly."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self.request_stop)
+        self.start()
+        try:
+            while not self._stopped.wait(1.0):
+                pass
+        finally:
+            self.stop()

@@ -1,0 +1,197 @@
+"""The fleet client: how the ground (REST API, Celery mission workers) reaches the drones.
+
+Backed by Redis only (docs/ground-contract.md): it reads what the bridge writes and queues commands
+for the bridge to publish, so no caller ever opens a ROS 2 node. Synchronous redis-py; one client
+per thread or process (redis-py connection pools are thread-safe, pub/sub objects are not shared).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import uuid
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import redis
+
+from agent.protocol import codec
+from fleet.bridge import keys
+from fleet.domain import errors
+from fleet.domain.admission import check_command
+from fleet.domain.drone import Drone
+from fleet.domain.events import CommandSource
+from fleet.domain.settings import FleetSettings
+
+
+@dataclass
+class DroneView:
+    """A drone as the bridge last wrote it: the record with its latest telemetry folded in."""
+
+    drone: Drone
+    telemetry: dict[str, Any] | None
+
+
+class BridgeTimeout(TimeoutError):
+    """The bridge did not answer a request in time (is ``manage.py fleet_bridge`` running?)."""
+
+
+_ERRORS: dict[str, type[errors.FleetDomainError]] = {
+    cls.code: cls
+    for cls in (
+        errors.DroneNotFound,
+        errors.DroneConflict,
+        errors.DroneTimedOut,
+        errors.DroneInErrorState,
+        errors.DroneInManualMode,
+        errors.DroneAssignedToMission,
+        errors.DroneNotInMission,
+        errors.DroneNotAssignable,
+    )
+}
+
+
+def _default_redis_url() -> str:
+    from django.conf import settings
+    from django.core.exceptions import ImproperlyConfigured
+
+    try:
+        return settings.REDIS_URL
+    except ImproperlyConfigured:  # Django not configured: a plain script without settings
+        return os.environ.get("REDIS_URL", "redis://127.0.0.1:6379/0")
+
+
+class FleetClient:
+    def __init__(self, redis_url: str | None = None, *, settings: FleetSettings | None = None):
+        self.redis = redis.Redis.from_url(redis_url or _default_redis_url(), decode_responses=True)
+        self.settings = settings if settings is not None else FleetSettings.from_environ(os.environ)
+
+    # -- reading -------------------------------------------------------------------------------
+
+    def drone_ids(self) -> list[str]:
+        return sorted(self.redis.smembers(keys.DRONES))
+
+    def drone(self, drone_id: str) -> DroneView | None:
+        raw, telem = self.redis.mget([keys.record(drone_id), keys.telem(drone_id)])
+        return None if raw is None else self._view(raw, telem)
+
+    def drones(self) -> list[DroneView]:
+        ids = self.drone_ids()
+        if not ids:
+            return []
+        values = self.redis.mget([k for d in ids for k in (keys.record(d), keys.telem(d))])
+        views = (
+            self._view(values[i], values[i + 1]) for i in range(0, len(values), 2) if values[i] is not None
+        )
+        return [v for v in views if v is not None]
+
+    @staticmethod
+    def _view(raw: str, telem_raw: str | None) -> DroneView:
+        """The record is rewritten only when the drone's info changes; its telemetry and
+        ``lastMessage`` are refreshed here from the telemetry key, written on every message."""
+        drone = Drone.from_record(json.loads(raw))
+        telemetry = drone.telemetry
+        if telem_raw is not None:
+            telemetry = json.loads(telem_raw)
+            received = telemetry.pop("receivedMs", None)
+            drone.telemetry = telemetry
+            if isinstance(received, int) and received > (drone.last_message_ms or 0):
+                drone.last_message_ms = received
+        return DroneView(drone, telemetry)
+
+    def next_telemetry(self, drone_id: str, timeout_s: float) -> dict[str, Any] | None:
+        """The drone's next telemetry message, or ``None`` after ``timeout_s``."""
+        with self.redis.pubsub(ignore_subscribe_messages=True) as pubsub:
+            pubsub.subscribe(keys.telem_channel(drone_id))
+            message = self._next(pubsub, time.monotonic() + timeout_s)
+            return None if message is None else json.loads(message["data"])
+
+    def counters(self) -> dict[str, int]:
+        return {k: int(v) for k, v in self.redis.hgetall(keys.COUNTERS).items()}
+
+    def bridge_alive(self) -> bool:
+        return bool(self.redis.exists(keys.ALIVE))
+
+    # -- commanding ----------------------------------------------------------------------------
+
+    def send_command(self, drone_id: str, body: dict[str, Any], source: CommandSource) -> str:
+        """Validate, admit and queue a command for the bridge; returns its ``cmdId``.
+        Raises ``ProtocolError`` (400), ``DroneNotFound`` (404), ``DroneConflict`` (409)."""
+        codec.validate_command(body, body_only=True)
+        view = self.drone(drone_id)
+        now = codec.now_ms()
+        check_command(
+            drone_id,
+            None if view is None else view.drone,
+            body,
+            source,
+            now_ms=now,
+            drone_timeout_ms=self.settings.drone_timeout_ms,
+        )
+        cmd_id = body.get("cmdId") or uuid.uuid4().hex
+        message = {**body, "droneId": drone_id, "timestamp": now, "cmdId": cmd_id}
+        codec.validate_command(message)
+        source_body = {"kind": str(source.kind), "name": source.name, "missionId": source.mission_id}
+        self.redis.lpush(keys.COMMANDS, json.dumps({"message": message, "source": source_body}))
+        return cmd_id
+
+    def send_and_wait(
+        self,
+        drone_id: str,
+        body: dict[str, Any],
+        source: CommandSource,
+        until: Literal["start", "end"],
+        timeout_s: float,
+    ) -> tuple[str, dict[str, Any] | None]:
+        """Send and wait for the command's first status (``until="start"``: start, queued, or an
+        immediate success/failure) or its terminal one (``"end"``). Returns the cmdId and that
+        status (with ``terminal``), or ``None`` on timeout. Subscribes before sending, so no
+        status can be missed."""
+        if until not in ("start", "end"):
+            raise ValueError(f"until must be 'start' or 'end', not {until!r}")
+        cmd_id = body.get("cmdId") or uuid.uuid4().hex
+        with self.redis.pubsub(ignore_subscribe_messages=True) as pubsub:
+            pubsub.subscribe(keys.cmd_channel(cmd_id))
+            self.send_command(drone_id, {**body, "cmdId": cmd_id}, source)
+            deadline = time.monotonic() + timeout_s
+            while (message := self._next(pubsub, deadline)) is not None:
+                status = json.loads(message["data"])
+                if until == "start" or status.get("terminal"):
+                    return cmd_id, status
+        return cmd_id, None
+
+    # -- missions ------------------------------------------------------------------------------
+
+    def assign_mission(self, drone_id: str, mission_id: str, timeout_s: float = 5.0) -> None:
+        """Give the drone to a mission (raises ``DroneNotFound`` / ``DroneNotAssignable``)."""
+        self._request("assign", drone_id, mission_id, timeout_s)
+
+    def release_mission(self, drone_id: str, mission_id: str, timeout_s: float = 5.0) -> None:
+        """The mission gives the drone back (raises ``DroneNotInMission``)."""
+        self._request("release", drone_id, mission_id, timeout_s)
+
+    def _request(self, op: str, drone_id: str, mission_id: str, timeout_s: float) -> None:
+        reply = keys.reply(uuid.uuid4().hex)
+        body = {"op": op, "droneId": drone_id, "missionId": mission_id, "reply": reply}
+        self.redis.lpush(keys.REQUESTS, json.dumps(body))
+        answer = self.redis.blpop([reply], timeout=timeout_s)
+        if answer is None:
+            raise BridgeTimeout(f"the bridge did not answer {op} {drone_id} to {mission_id} in {timeout_s}s")
+        result = json.loads(answer[1])
+        if result.get("ok"):
+            return
+        error = result.get("error") or {}
+        cls = _ERRORS.get(error.get("code"), errors.DroneConflict)
+        data = {k: v for k, v in error.items() if k not in ("code", "detail", "droneId")}
+        raise cls(error.get("detail", f"{op} refused"), drone_id=error.get("droneId", drone_id), **data)
+
+    # -- internals -----------------------------------------------------------------------------
+
+    @staticmethod
+    def _next(pubsub: redis.client.PubSub, deadline: float) -> dict[str, Any] | None:
+        while (left := deadline - time.monotonic()) > 0:
+            message = pubsub.get_message(timeout=min(left, 1.0))
+            if message is not None and message["type"] == "message":
+                return message
+        return None

@@ -1,0 +1,215 @@
+"""What one websocket client is sent, and when: framework-free, so that the rules are tested
+with a fake clock and no server.
+
+Telemetry is coalesced: between two flushes only the newest message of each drone is kept, and a
+drone is let through at most ``max_rate_hz`` times a second (a token bucket with a burst of
+``BURST`` absorbs publish jitter without letting the long-run rate exceed the limit). Flushes build
+one batch frame ``{"type": "telemetry", "drones": {id: message, ...}}`` and are at least
+``min_gap_s`` apart, so a client receives at most ``1 / min_gap_s`` telemetry frames a second
+however many drones there are.
+
+Events are never coalesced: each becomes one ``{"type": "event", "event": {...}}`` frame, in the
+order it arrived. Frames wait in a bounded outbox until the client's sender takes them; when a slow
+client lets ``max_backlog`` telemetry frames pile up, the oldest is dropped, its samples counted and
+the client told with ``{"type": "dropped", "count": n, "total": N}`` before its next telemetry
+frame. Events are never dropped: a client that lets ``max_events`` of them pile up is
+:attr:`overflowed` and must be disconnected (it reloads the fleet on reconnecting).
+
+Payloads stay the JSON strings the bridge published: frames are built by concatenation, so a
+message fanned out to many clients is parsed by none of them.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import deque
+from dataclasses import dataclass
+from typing import Literal
+
+#: Tokens of a drone's bucket: a message arriving a little early after a late one still passes.
+BURST = 2.0
+
+FrameKind = Literal["telemetry", "event", "control"]
+
+
+@dataclass(frozen=True, slots=True)
+class LiveLimits:
+    """Per-client limits (settings ``FLEETDECK_WS_*``)."""
+
+    max_rate_hz: float = 5.0
+    min_gap_s: float = 0.02
+    max_backlog: int = 50
+    max_events: int = 10_000
+
+    def __post_init__(self) -> None:
+        if not self.max_rate_hz > 0:
+            raise ValueError(f"max_rate_hz must be positive, not {self.max_rate_hz!r}")
+        if self.min_gap_s < 0:
+            raise ValueError(f"min_gap_s must not be negative, not {self.min_gap_s!r}")
+        if self.max_backlog < 1:
+            raise ValueError(f"max_backlog must be at least 1, not {self.max_backlog!r}")
+        if self.max_events < 1:
+            raise ValueError(f"max_events must be at least 1, not {self.max_events!r}")
+
+
+@dataclass(slots=True)
+class _Bucket:
+    tokens: float
+    at: float
+
+
+@dataclass(slots=True)
+class _Frame:
+    kind: FrameKind
+    text: str
+    samples: int = 0
+
+
+_id_json: dict[str, str] = {}
+
+
+def _quoted(drone_id: str) -> str:
+    """The drone id as a JSON string, cached: the same few ids are quoted thousands of times."""
+    quoted = _id_json.get(drone_id)
+    if quoted is None:
+        if len(_id_json) > 100_000:
+            _id_json.clear()
+        quoted = _id_json[drone_id] = json.dumps(drone_id)
+    return quoted
+
+
+def telemetry_frame(messages: dict[str, str]) -> str:
+    """``{"type": "telemetry", "drones": {...}}`` from raw JSON messages by drone id."""
+    body = ",".join(f"{_quoted(drone_id)}:{raw}" for drone_id, raw in messages.items())
+    return f'{{"type":"telemetry","drones":{{{body}}}}}'
+
+
+def event_frame(raw_event: str) -> str:
+    """``{"type": "event", "event": {...}}`` from a raw ``event_to_dict`` JSON string."""
+    return f'{{"type":"event","event":{raw_event}}}'
+
+
+def dropped_frame(count: int, total: int) -> str:
+    return json.dumps({"type": "dropped", "count": count, "total": total}, separators=(",", ":"))
+
+
+class ClientStream:
+    """The coalescing buffer and outbox of one client; the caller supplies the clock's readings.
+
+    The hub calls :meth:`offer_telemetry` / :meth:`offer_event` for every message (never blocking),
+    then :meth:`flush` when :meth:`next_flush_at` says so; the client's sender pops frames with
+    :meth:`pop_frame`.
+    """
+
+    def __init__(self, limits: LiveLimits, now: float = 0.0):
+        self.limits = limits
+        self._interval = 1.0 / limits.max_rate_hz
+        self._pending: dict[str, str] = {}
+        self._buckets: dict[str, _Bucket] = {}
+        self._outbox: deque[_Frame] = deque()
+        self._telemetry_frames = 0
+        self._event_frames = 0
+        self._last_flush = now - limits.min_gap_s
+        self._dropped_unreported = 0
+        #: Telemetry samples dropped because this client was too slow, since it connected.
+        self.dropped_total = 0
+        #: Telemetry messages replaced by a newer one before being sent (rate limiting, not loss).
+        self.coalesced_total = 0
+        #: Set when more than ``max_events`` events wait: disconnect the client.
+        self.overflowed = False
+
+    # -- input -------------------------------------------------------------------------------
+
+    def offer_telemetry(self, drone_id: str, raw: str) -> None:
+        if drone_id in self._pending:
+            self.coalesced_total += 1
+        self._pending[drone_id] = raw
+
+    def offer_event(self, raw_event: str) -> None:
+        if self._event_frames >= self.limits.max_events:
+            self.overflowed = True
+            return
+        self._outbox.append(_Frame("event", event_frame(raw_event)))
+        self._event_frames += 1
+
+    def offer_control(self, text: str) -> None:
+        """A frame of the server's own (snapshot, notices): in order, never dropped, not counted."""
+        self._outbox.append(_Frame("control", text))
+
+    # -- flushing ----------------------------------------------------------------------------
+
+    def _ready_at(self, drone_id: str) -> float:
+        """When the drone's bucket holds a whole token again."""
+        bucket = self._buckets.get(drone_id)
+        if bucket is None or bucket.tokens >= 1.0:
+            return float("-inf")
+        return bucket.at + (1.0 - bucket.tokens) * self._interval
+
+    def next_flush_at(self) -> float | None:
+        """When :meth:`flush` has something to send (None: nothing pending)."""
+        if not self._pending:
+            return None
+        earliest = min(self._ready_at(drone_id) for drone_id in self._pending)
+        return max(earliest, self._last_flush + self.limits.min_gap_s)
+
+    def flush(self, now: float) -> bool:
+        """Move the pending telemetry whose drones have a token into one batch frame in the outbox;
+        True when a frame was built."""
+        if not self._pending or now < self._last_flush + self.limits.min_gap_s:
+            return False
+        batch: dict[str, str] = {}
+        for drone_id, raw in self._pending.items():
+            bucket = self._buckets.get(drone_id)
+            if bucket is None:
+                bucket = self._buckets[drone_id] = _Bucket(BURST, now)
+            else:
+                bucket.tokens = min(BURST, bucket.tokens + (now - bucket.at) / self._interval)
+                bucket.at = now
+            # A little slack for float rounding: a drone due exactly now is due.
+            if bucket.tokens >= 1.0 - 1e-9:
+                bucket.tokens -= 1.0
+                batch[drone_id] = raw
+        if not batch:
+            return False
+        for drone_id in batch:
+            del self._pending[drone_id]
+        self._last_flush = now
+        if self._telemetry_frames >= self.limits.max_backlog:
+            self._drop_oldest_telemetry()
+        self._outbox.append(_Frame("telemetry", telemetry_frame(batch), len(batch)))
+        self._telemetry_frames += 1
+        return True
+
+    def _drop_oldest_telemetry(self) -> None:
+        for index, frame in enumerate(self._outbox):
+            if frame.kind == "telemetry":
+                del self._outbox[index]
+                self._telemetry_frames -= 1
+                self._dropped_unreported += frame.samples
+                self.dropped_total += frame.samples
+                return
+
+    # -- output ------------------------------------------------------------------------------
+
+    def pop_frame(self) -> str | None:
+        """The next frame to send, or None; a ``dropped`` notice goes before the next telemetry."""
+        if not self._outbox:
+            return None
+        if self._dropped_unreported and self._outbox[0].kind == "telemetry":
+            count, self._dropped_unreported = self._dropped_unreported, 0
+            return dropped_frame(count, self.dropped_total)
+        frame = self._outbox.popleft()
+        if frame.kind == "telemetry":
+            self._telemetry_frames -= 1
+        elif frame.kind == "event":
+            self._event_frames -= 1
+        return frame.text
+
+    def backlog(self) -> int:
+        """Frames waiting to be sent."""
+        return len(self._outbox)
+
+    def forget(self, drone_id: str) -> None:
+        """Drop the per-drone state of a drone (e.g. removed from the fleet)."""
+        self._pending.pop(drone_id, None)
+        self._buckets.pop(drone_id, None)

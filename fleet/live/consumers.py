@@ -1,0 +1,71 @@
+"""``/ws/fleet``: authorise, then hand the socket to the process's live hub (fleet.live.hub).
+
+Frames sent to the client (JSON text):
+- ``{"type": "snapshot", "drones": {id: {"record": {...}, "telemetry": {...}}}}`` first;
+- ``{"type": "telemetry", "drones": {id: <telemetry message>, ...}}``, at most
+  ``FLEETDECK_WS_MAX_RATE_HZ`` times a second per drone;
+- ``{"type": "event", "event": <event_to_dict(...)>}``: state changes, commands, log lines, in order;
+- ``{"type": "dropped", "count": n, "total": N}``: telemetry samples lost because this client was slow;
+- ``{"type": "live", "ok": false|true}``: the ground lost / regained its Redis subscription.
+Close codes: 4401 not authenticated, 4403 no viewer role, 4008 too slow (events piled up), 1011 Redis
+unavailable. The client sends nothing; whatever it sends is ignored.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Any
+
+from channels.generic.websocket import AsyncWebsocketConsumer
+from django.conf import settings
+
+from fleet.live.auth import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE, authorise, chosen_subprotocol
+from fleet.live.coalesce import LiveLimits
+from fleet.live.hub import LiveClient, LiveUnavailable, hub_for
+
+log = logging.getLogger("fleet.live")
+
+
+def live_limits() -> LiveLimits:
+    return LiveLimits(
+        max_rate_hz=settings.FLEETDECK_WS_MAX_RATE_HZ,
+        min_gap_s=settings.FLEETDECK_WS_MIN_GAP_MS / 1000.0,
+        max_backlog=settings.FLEETDECK_WS_MAX_BACKLOG,
+        max_events=settings.FLEETDECK_WS_MAX_EVENTS,
+    )
+
+
+class FleetConsumer(AsyncWebsocketConsumer):
+    # No channel layer: fan-out is the hub's, in-process (a layer channel per socket would cost a
+    # Redis connection and ~460 us per message).
+    channel_layer_alias = "fleetdeck-live-has-no-channel-layer"
+
+    live: LiveClient | None = None
+
+    async def connect(self) -> None:
+        verdict = await authorise(self.scope)
+        await self.accept(chosen_subprotocol(self.scope))
+        if verdict.close_code is not None:
+            await self.close(code=verdict.close_code)
+            return
+        hub = hub_for(settings.REDIS_URL, live_limits())
+        try:
+            self.live = await hub.attach(self._send_text, self._too_slow)
+        except LiveUnavailable as exc:
+            log.error("refusing a websocket: %s", exc)
+            await self.close(code=CLOSE_UNAVAILABLE)
+
+    async def _send_text(self, text: str) -> None:
+        await self.send(text_data=text)
+
+    def _too_slow(self) -> None:
+        asyncio.get_running_loop().create_task(self.close(code=CLOSE_TOO_SLOW))
+
+    async def disconnect(self, code: int) -> None:
+        if self.live is not None:
+            live, self.live = self.live, None
+            await live.hub.detach(live)
+
+    async def receive(self, text_data: str | None = None, bytes_data: bytes | None = None, **_: Any) -> None:
+        """The stream is one-way; commands go through ``POST /api/drones/{id}/cmd``."""

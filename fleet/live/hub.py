@@ -1,0 +1,231 @@
+"""One Redis reader per process, fanning the bridge's publications out to the websocket clients
+of that process (no Django here: asyncio and redis.asyncio only).
+
+Why not the channel layer: a ``group_send`` per telemetry message costs ~460 us and saturates near
+150 drones at 5 Hz (docs: ``shared/notes/performance.md``). Here each web process subscribes once
+to ``fd:telem:*`` and ``fd:events`` (docs/ground-contract.md) and hands every message to each
+client's :class:`~fleet.live.coalesce.ClientStream`, which never blocks. Each client has its own
+sender task, so a client whose socket is slow only delays itself.
+
+If the Redis subscription breaks, messages published meanwhile are lost to the websocket: every
+client is told (``{"type": "live", "ok": false}``, then ``ok: true`` with a fresh snapshot when the
+reader is back), never left to believe it saw everything.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+from collections.abc import Awaitable, Callable
+
+import redis.asyncio as aioredis
+from redis.exceptions import ConnectionError as RedisConnectionError
+from redis.exceptions import RedisError
+from redis.exceptions import TimeoutError as RedisTimeoutError
+
+from fleet.bridge import keys
+from fleet.live.coalesce import ClientStream, LiveLimits
+
+log = logging.getLogger("fleet.live")
+
+TELEMETRY_PATTERN = keys.telem_channel("*")
+_TELEM_PREFIX_LEN = len(keys.telem_channel(""))
+SUBSCRIBE_TIMEOUT_S = 5.0
+RETRY_S = 1.0
+
+Send = Callable[[str], Awaitable[None]]
+
+
+class LiveUnavailable(RuntimeError):
+    """The hub could not subscribe to Redis in time."""
+
+
+class LiveClient:
+    """One connected websocket as the hub sees it: its stream, its sender task, its flush timer."""
+
+    def __init__(self, hub: Hub, send: Send, on_overflow: Callable[[], None]):
+        self.hub = hub
+        self.stream = ClientStream(hub.limits, hub.loop.time())
+        self._send = send
+        self._on_overflow = on_overflow
+        self._wake = asyncio.Event()
+        self._flush_handle: asyncio.TimerHandle | None = None
+        self._closed = False
+        self._task = hub.loop.create_task(self._send_loop(), name="fleet-live-sender")
+
+    # Called by the hub's reader, in the event loop; nothing here awaits.
+    def telemetry(self, drone_id: str, raw: str) -> None:
+        self.stream.offer_telemetry(drone_id, raw)
+        if self._flush_handle is None:
+            self._schedule()
+
+    def event(self, raw: str) -> None:
+        self.stream.offer_event(raw)
+        if self.stream.overflowed:
+            self._overflow()
+            return
+        self._wake.set()
+
+    def control(self, text: str) -> None:
+        self.stream.offer_control(text)
+        self._wake.set()
+
+    def _schedule(self) -> None:
+        due = self.stream.next_flush_at()
+        if due is not None and not self._closed:
+            self._flush_handle = self.hub.loop.call_at(due, self._flush)
+
+    def _flush(self) -> None:
+        self._flush_handle = None
+        if self.stream.flush(self.hub.loop.time()):
+            self._wake.set()
+        self._schedule()
+
+    def _overflow(self) -> None:
+        if not self._closed:
+            log.warning(
+                "websocket client let %d events pile up: disconnecting it", self.hub.limits.max_events
+            )
+            self.close()
+            self._on_overflow()
+
+    async def _send_loop(self) -> None:
+        while True:
+            text = self.stream.pop_frame()
+            if text is None:
+                self._wake.clear()
+                await self._wake.wait()
+                continue
+            await self._send(text)
+
+    def close(self) -> None:
+        self._closed = True
+        if self._flush_handle is not None:
+            self._flush_handle.cancel()
+            self._flush_handle = None
+        self._task.cancel()
+
+
+class Hub:
+    """The reader of one event loop and Redis URL; started by the first client, stopped with the last."""
+
+    def __init__(self, redis_url: str, limits: LiveLimits, loop: asyncio.AbstractEventLoop):
+        self.redis_url = redis_url
+        self.limits = limits
+        self.loop = loop
+        self.clients: set[LiveClient] = set()
+        self._redis: aioredis.Redis | None = None
+        self._reader: asyncio.Task[None] | None = None
+        self._subscribed = asyncio.Event()
+        self._up = False
+
+    async def attach(self, send: Send, on_overflow: Callable[[], None]) -> LiveClient:
+        """Register a client, with a snapshot of the fleet as its first frame; the subscription is
+        live before the snapshot is read, so nothing falls between the two."""
+        if self._reader is None:
+            self._redis = aioredis.Redis.from_url(self.redis_url, decode_responses=True)
+            self._subscribed.clear()
+            self._reader = self.loop.create_task(self._read(), name="fleet-live-reader")
+        client = LiveClient(self, send, on_overflow)
+        self.clients.add(client)
+        try:
+            await asyncio.wait_for(self._subscribed.wait(), SUBSCRIBE_TIMEOUT_S)
+            client.control(await self.snapshot())
+        except (TimeoutError, RedisError) as exc:
+            await self.detach(client)
+            raise LiveUnavailable(f"Redis at {self.redis_url} is not answering: {exc!r}") from None
+        return client
+
+    async def detach(self, client: LiveClient) -> None:
+        client.close()
+        self.clients.discard(client)
+        if not self.clients and self._reader is not None:
+            reader, self._reader = self._reader, None
+            reader.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await reader
+            if self._redis is not None:
+                await self._redis.aclose()
+                self._redis = None
+
+    async def snapshot(self) -> str:
+        """``{"type": "snapshot", "drones": {id: {"record": ..., "telemetry": ...}}}`` from Redis."""
+        assert self._redis is not None
+        ids = sorted(await self._redis.smembers(keys.DRONES))
+        values: list[str | None] = []
+        if ids:
+            names = [name for drone_id in ids for name in (keys.record(drone_id), keys.telem(drone_id))]
+            values = await self._redis.mget(names)
+        parts = []
+        for index, drone_id in enumerate(ids):
+            record, telemetry = values[2 * index] or "null", values[2 * index + 1] or "null"
+            parts.append(f'{json.dumps(drone_id)}:{{"record":{record},"telemetry":{telemetry}}}')
+        return f'{{"type":"snapshot","drones":{{{",".join(parts)}}}}}'
+
+    async def _read(self) -> None:
+        """Subscribe and dispatch until cancelled, resubscribing after a Redis failure."""
+        assert self._redis is not None
+        while True:
+            pubsub = self._redis.pubsub(ignore_subscribe_messages=True)
+            try:
+                await pubsub.psubscribe(TELEMETRY_PATTERN)
+                await pubsub.subscribe(keys.EVENTS)
+                if not self._up and self._subscribed.is_set():
+                    await self._announce_up()
+                self._up = True
+                self._subscribed.set()
+                await self._dispatch(pubsub)
+            except (RedisConnectionError, RedisTimeoutError, OSError) as exc:
+                if self._up:
+                    log.error("live push lost its Redis subscription, retrying: %s", exc)
+                    self._announce_down(str(exc))
+                self._up = False
+                await asyncio.sleep(RETRY_S)
+            finally:
+                with contextlib.suppress(RedisError, OSError):
+                    await pubsub.aclose()
+
+    async def _dispatch(self, pubsub: aioredis.client.PubSub) -> None:
+        while True:
+            message = await pubsub.get_message(timeout=None)
+            if message is None:
+                continue
+            kind = message["type"]
+            if kind == "pmessage":
+                drone_id = message["channel"][_TELEM_PREFIX_LEN:]
+                raw = message["data"]
+                for client in self.clients:
+                    client.telemetry(drone_id, raw)
+            elif kind == "message":
+                raw = message["data"]
+                for client in list(self.clients):
+                    client.event(raw)
+
+    def _announce_down(self, detail: str) -> None:
+        text = json.dumps({"type": "live", "ok": False, "detail": f"Redis subscription lost: {detail}"})
+        for client in self.clients:
+            client.control(text)
+
+    async def _announce_up(self) -> None:
+        snapshot = await self.snapshot()
+        for client in self.clients:
+            client.control('{"type":"live","ok":true}')
+            client.control(snapshot)
+
+
+_hubs: dict[tuple[int, str], Hub] = {}
+
+
+def hub_for(redis_url: str, limits: LiveLimits) -> Hub:
+    """The hub of the running event loop for ``redis_url`` (one per daphne process in practice;
+    tests run several loops one after the other)."""
+    loop = asyncio.get_running_loop()
+    key = (id(loop), redis_url)
+    hub = _hubs.get(key)
+    if hub is None or hub.loop is not loop or loop.is_closed():
+        for stale in [k for k, h in _hubs.items() if h.loop.is_closed()]:
+            del _hubs[stale]
+        hub = _hubs[key] = Hub(redis_url, limits, loop)
+    return hub

@@ -1,0 +1,149 @@
+"""The per-client coalescing rules, with a clock the tests move by hand."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from fleet.live.coalesce import BURST, ClientStream, LiveLimits, event_frame, telemetry_frame
+
+
+def telem(drone_id: str, seq: int) -> str:
+    return json.dumps({"droneId": drone_id, "timestamp": seq, "seq": seq})
+
+
+def drain(stream: ClientStream) -> list[dict]:
+    frames = []
+    while (text := stream.pop_frame()) is not None:
+        frames.append(json.loads(text))
+    return frames
+
+
+def run(stream: ClientStream, until: float, step: float, publish: dict[str, float], start: float = 0.0):
+    """Publish each drone at its rate from ``start`` to ``until``, flushing whenever due; return the
+    frames in send order (the client keeps up)."""
+    frames: list[dict] = []
+    next_pub = dict.fromkeys(publish, start)
+    seq = 0
+    now = start
+    while now < until:
+        for drone_id, period in publish.items():
+            while next_pub[drone_id] <= now:
+                seq += 1
+                stream.offer_telemetry(drone_id, telem(drone_id, seq))
+                next_pub[drone_id] += period
+        due = stream.next_flush_at()
+        if due is not None and due <= now:
+            stream.flush(now)
+        frames.extend(drain(stream))
+        now += step
+    return frames
+
+
+def test_frames_are_valid_json_built_from_raw_messages() -> None:
+    frame = json.loads(telemetry_frame({"drone01": telem("drone01", 1), 'we"ird': telem('we"ird', 2)}))
+    assert frame == {
+        "type": "telemetry",
+        "drones": {
+            "drone01": {"droneId": "drone01", "timestamp": 1, "seq": 1},
+            'we"ird': {"droneId": 'we"ird', "timestamp": 2, "seq": 2},
+        },
+    }
+    assert json.loads(event_frame('{"event":"StateChanged"}')) == {
+        "type": "event",
+        "event": {"event": "StateChanged"},
+    }
+
+
+def test_it_keeps_only_the_latest_telemetry_of_each_drone_between_flushes() -> None:
+    stream = ClientStream(LiveLimits(max_rate_hz=5, min_gap_s=0.02), now=0.0)
+    for seq in range(1, 6):
+        stream.offer_telemetry("drone01", telem("drone01", seq))
+    stream.offer_telemetry("drone02", telem("drone02", 9))
+    assert stream.flush(1.0)
+    frames = drain(stream)
+    assert len(frames) == 1
+    assert frames[0]["drones"]["drone01"]["seq"] == 5
+    assert frames[0]["drones"]["drone02"]["seq"] == 9
+    assert stream.coalesced_total == 4
+    assert stream.dropped_total == 0
+
+
+def test_a_drone_faster_than_the_limit_is_sent_at_the_limit() -> None:
+    stream = ClientStream(LiveLimits(max_rate_hz=5, min_gap_s=0.02), now=0.0)
+    frames = run(stream, until=10.0, step=0.005, publish={"fast": 0.02})  # 50 Hz in
+    sent = sum(1 for f in frames if "fast" in f["drones"])
+    assert 5 * 10 <= sent <= 5 * 10 + BURST
+    assert stream.coalesced_total > 400
+
+
+def test_a_drone_at_the_limit_is_never_held_back() -> None:
+    """5 Hz in, 5 Hz allowed: every message goes out, in the first flush after it arrives."""
+    stream = ClientStream(LiveLimits(max_rate_hz=5, min_gap_s=0.02), now=0.0)
+    frames = run(stream, until=10.0, step=0.01, publish={"d1": 0.2, "d2": 0.2})
+    assert sum(1 for f in frames if "d1" in f["drones"]) == 50
+    assert stream.coalesced_total == 0
+
+
+def test_batches_are_at_least_the_minimum_gap_apart() -> None:
+    stream = ClientStream(LiveLimits(max_rate_hz=5, min_gap_s=0.1), now=0.0)
+    stream.offer_telemetry("d1", telem("d1", 1))
+    assert stream.flush(0.0)
+    stream.offer_telemetry("d2", telem("d2", 2))
+    assert not stream.flush(0.05)
+    assert stream.next_flush_at() == pytest.approx(0.1)
+    assert stream.flush(0.1)
+
+
+def test_a_rate_limited_drone_is_flushed_when_its_token_is_back() -> None:
+    stream = ClientStream(LiveLimits(max_rate_hz=2, min_gap_s=0.0), now=0.0)
+    for seq in range(3):  # burst of two passes, the third waits for a token
+        stream.offer_telemetry("d1", telem("d1", seq))
+        stream.flush(0.0)
+    assert len(drain(stream)) == 2
+    assert stream.next_flush_at() == pytest.approx(0.5)
+    assert not stream.flush(0.4)
+    assert stream.flush(0.5)
+    assert drain(stream)[0]["drones"]["d1"]["seq"] == 2
+
+
+def test_events_are_kept_in_order_and_never_coalesced() -> None:
+    stream = ClientStream(LiveLimits(), now=0.0)
+    for index in range(100):
+        stream.offer_event(json.dumps({"event": "LogLine", "n": index}))
+    frames = drain(stream)
+    assert [f["event"]["n"] for f in frames] == list(range(100))
+
+
+def test_a_slow_client_loses_its_oldest_telemetry_and_is_told_how_much() -> None:
+    stream = ClientStream(LiveLimits(max_rate_hz=100, min_gap_s=0.0, max_backlog=3), now=0.0)
+    stream.offer_event('{"event":"first"}')
+    for tick in range(5):  # the client reads nothing meanwhile
+        stream.offer_telemetry("d1", telem("d1", tick))
+        stream.offer_telemetry("d2", telem("d2", tick))
+        assert stream.flush(tick * 1.0)
+    stream.offer_event('{"event":"last"}')
+    frames = drain(stream)
+    assert frames[0] == {"type": "event", "event": {"event": "first"}}
+    assert frames[1] == {"type": "dropped", "count": 4, "total": 4}
+    assert [f["drones"]["d1"]["seq"] for f in frames[2:5]] == [2, 3, 4]
+    assert frames[5] == {"type": "event", "event": {"event": "last"}}
+    assert stream.dropped_total == 4
+
+
+def test_events_piling_up_mark_the_client_overflowed_instead_of_being_dropped() -> None:
+    stream = ClientStream(LiveLimits(max_events=3), now=0.0)
+    for index in range(3):
+        stream.offer_event(json.dumps({"n": index}))
+    assert not stream.overflowed
+    stream.offer_event('{"n":3}')
+    assert stream.overflowed
+    assert stream.backlog() == 3
+
+
+def test_it_refuses_nonsensical_limits_by_name() -> None:
+    with pytest.raises(ValueError, match="max_rate_hz"):
+        LiveLimits(max_rate_hz=0)
+    with pytest.raises(ValueError, match="max_backlog"):
+        LiveLimits(max_backlog=0)

@@ -1,0 +1,321 @@
+"""``/ws/fleet`` end to end in one process: the real ASGI application, a real Redis, and messages
+published on ``fd:telem:<id>`` and ``fd:events`` exactly as the bridge's Redis writer does."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import time
+import uuid
+from collections.abc import Awaitable, Callable, Iterator
+from typing import Any
+
+import pytest
+import redis
+import redis.asyncio as aioredis
+from asgiref.sync import async_to_sync
+from channels.testing import WebsocketCommunicator
+from django.contrib.auth import get_user_model
+from django.test import Client
+from rest_framework.authtoken.models import Token
+
+from accounts.roles import Role, grant_role
+from fleet.bridge import keys
+from fleet.domain.descriptions import LogLevel
+from fleet.domain.drone import DroneState
+from fleet.domain.events import LogLine, StateChanged, event_to_dict
+
+#: Redis database of these tests (keys only: pub/sub ignores the database index, hence unique ids).
+REDIS_DB = 5
+ORIGIN = (b"origin", b"http://localhost")
+
+
+@pytest.fixture
+def live_redis(redis_url: str, settings: Any) -> Iterator[str]:
+    url = redis_url.rsplit("/", 1)[0] + f"/{REDIS_DB}"
+    settings.REDIS_URL = url
+    client = redis.Redis.from_url(url)
+    client.flushdb()
+    yield url
+    client.flushdb()
+    client.close()
+
+
+@pytest.fixture
+def user_with(db: None) -> Callable[[Role | None], Any]:
+    def make(role: Role | None) -> Any:
+        user = get_user_model().objects.create_user(f"u-{uuid.uuid4().hex[:8]}")
+        if role is not None:
+            grant_role(user, role)
+        return user
+
+    return make
+
+
+def session_cookie(user: Any) -> tuple[bytes, bytes]:
+    client = Client()
+    client.force_login(user)
+    return (b"cookie", f"sessionid={client.cookies['sessionid'].value}".encode())
+
+
+def communicator(
+    path: str = "/ws/fleet",
+    headers: list[tuple[bytes, bytes]] | None = None,
+    subprotocols: list[str] | None = None,
+    output_limit: int = 0,
+    origin: tuple[bytes, bytes] | None = ORIGIN,
+) -> WebsocketCommunicator:
+    from webapp.asgi import application
+
+    sent = [origin] if origin else []
+    comm = WebsocketCommunicator(
+        application, path, headers=[*sent, *(headers or [])], subprotocols=subprotocols
+    )
+    if output_limit:
+        # A transport with back-pressure (like a full TCP window): the server's send waits.
+        comm._output_queue = asyncio.Queue(maxsize=output_limit)
+    return comm
+
+
+def run(scenario: Callable[[], Awaitable[None]]) -> None:
+    """Run an async scenario; database work of the consumer comes back to this thread (db fixture)."""
+    async_to_sync(scenario)()
+
+
+async def close_code(comm: WebsocketCommunicator) -> int:
+    connected, _ = await comm.connect()
+    assert connected
+    message = await comm.receive_output(timeout=5)
+    assert message["type"] == "websocket.close"
+    await comm.send_input({"type": "websocket.disconnect", "code": message["code"]})  # as daphne does
+    await comm.wait(timeout=5)
+    return message["code"]
+
+
+async def frames_until(
+    comm: WebsocketCommunicator, done: Callable[[list[dict]], bool], timeout_s: float = 10.0
+) -> list[dict]:
+    frames: list[dict] = []
+    deadline = time.monotonic() + timeout_s
+    while not done(frames):
+        left = deadline - time.monotonic()
+        assert left > 0, f"timed out; got {len(frames)} frames, last {frames[-1:]}"
+        frames.append(json.loads(await comm.receive_from(timeout=left)))
+    return frames
+
+
+def telemetry(drone_id: str, seq: int) -> str:
+    return json.dumps({"droneId": drone_id, "timestamp": int(time.time() * 1000), "seq": seq, "battery": 0.9})
+
+
+def state_event(drone_id: str, at_ms: int) -> str:
+    return json.dumps(event_to_dict(StateChanged(drone_id, at_ms, DroneState.UNKNOWN, DroneState.READY)))
+
+
+def log_event(drone_id: str, index: int) -> str:
+    return json.dumps(event_to_dict(LogLine(drone_id, index, LogLevel.INFO, f"line {index}")))
+
+
+def new_id() -> str:
+    return f"ws{uuid.uuid4().hex[:8]}"
+
+
+# -- who may connect ------------------------------------------------------------------------------
+
+
+def test_an_anonymous_client_is_closed_with_4401(live_redis: str, db: None) -> None:
+    async def scenario() -> None:
+        assert await close_code(communicator()) == 4401
+
+    run(scenario)
+
+
+def test_an_unknown_token_is_closed_with_4401(live_redis: str, db: None) -> None:
+    async def scenario() -> None:
+        assert await close_code(communicator("/ws/fleet?token=nope")) == 4401
+
+    run(scenario)
+
+
+def test_a_user_without_a_role_is_closed_with_4403(live_redis: str, user_with: Callable) -> None:
+    cookie = session_cookie(user_with(None))
+
+    async def scenario() -> None:
+        assert await close_code(communicator(headers=[cookie])) == 4403
+
+    run(scenario)
+
+
+def test_a_token_in_the_subprotocol_is_accepted_and_not_echoed(live_redis: str, user_with: Callable) -> None:
+    token = Token.objects.create(user=user_with(Role.VIEWER))
+
+    async def scenario() -> None:
+        comm = communicator(subprotocols=["fleetdeck", f"token.{token.key}"])
+        connected, subprotocol = await comm.connect(timeout=5)
+        assert connected
+        assert subprotocol == "fleetdeck"
+        assert json.loads(await comm.receive_from(timeout=5))["type"] == "snapshot"
+        await comm.disconnect()
+
+    run(scenario)
+
+
+def test_a_page_of_another_site_is_refused_even_with_a_session(live_redis: str, user_with: Callable) -> None:
+    cookie = session_cookie(user_with(Role.ADMIN))
+
+    async def scenario() -> None:
+        comm = communicator(headers=[cookie], origin=(b"origin", b"https://evil.example"))
+        connected, _ = await comm.connect(timeout=5)
+        assert not connected
+
+    run(scenario)
+
+
+def test_an_api_client_without_origin_connects_with_its_token(live_redis: str, user_with: Callable) -> None:
+    token = Token.objects.create(user=user_with(Role.VIEWER))
+
+    async def scenario() -> None:
+        comm = communicator(f"/ws/fleet?token={token.key}", origin=None)
+        assert (await comm.connect(timeout=5))[0]
+        assert json.loads(await comm.receive_from(timeout=5))["type"] == "snapshot"
+        await comm.disconnect()
+
+    run(scenario)
+
+
+# -- what a viewer receives -------------------------------------------------------------------------
+
+
+def test_a_viewer_gets_a_snapshot_then_telemetry_and_events(live_redis: str, user_with: Callable) -> None:
+    token = Token.objects.create(user=user_with(Role.VIEWER))
+    drone = new_id()
+    rdb = redis.Redis.from_url(live_redis)
+    rdb.sadd(keys.DRONES, drone)
+    rdb.set(keys.record(drone), json.dumps({"droneId": drone, "state": "ready"}))
+    rdb.set(keys.telem(drone), telemetry(drone, 0))
+
+    async def scenario() -> None:
+        comm = communicator(f"/ws/fleet?token={token.key}")
+        assert (await comm.connect(timeout=5))[0]
+        snapshot = json.loads(await comm.receive_from(timeout=5))
+        assert snapshot["type"] == "snapshot"
+        assert snapshot["drones"][drone]["record"]["state"] == "ready"
+        assert snapshot["drones"][drone]["telemetry"]["seq"] == 0
+        pub = aioredis.Redis.from_url(live_redis)
+        await pub.publish(keys.telem_channel(drone), telemetry(drone, 1))
+        await pub.publish(keys.EVENTS, state_event(drone, 123))
+        frames = await frames_until(comm, lambda f: len(f) >= 2)
+        kinds = {f["type"]: f for f in frames}
+        assert kinds["telemetry"]["drones"][drone]["seq"] == 1
+        assert kinds["event"]["event"] == {
+            "event": "StateChanged",
+            "drone_id": drone,
+            "at_ms": 123,
+            "old": "unknown",
+            "new": "ready",
+        }
+        await pub.aclose()
+        await comm.disconnect()
+
+    run(scenario)
+    rdb.close()
+
+
+def test_telemetry_is_coalesced_to_the_configured_rate(
+    live_redis: str, user_with: Callable, settings: Any
+) -> None:
+    settings.FLEETDECK_WS_MAX_RATE_HZ = 4.0
+    cookie = session_cookie(user_with(Role.VIEWER))
+    drones = [new_id(), new_id()]
+    duration_s = 2.0
+
+    async def scenario() -> None:
+        comm = communicator(headers=[cookie])
+        assert (await comm.connect(timeout=5))[0]
+        await comm.receive_from(timeout=5)  # snapshot
+        pub = aioredis.Redis.from_url(live_redis)
+        started = time.monotonic()
+        published = 0
+        while time.monotonic() - started < duration_s:  # ~100 Hz per drone, 25x the limit
+            for drone in drones:
+                published += 1
+                await pub.publish(keys.telem_channel(drone), telemetry(drone, published))
+            await asyncio.sleep(0.01)
+        elapsed = time.monotonic() - started
+        await pub.publish(keys.EVENTS, log_event(drones[0], -1))  # marks the end
+        frames = await frames_until(comm, lambda f: bool(f) and f[-1]["type"] == "event")
+        per_drone = {
+            d: sum(1 for f in frames if f["type"] == "telemetry" and d in f["drones"]) for d in drones
+        }
+        allowed = 4.0 * (elapsed + 1.0) + 2  # rate x (time + the tail's delivery), plus the burst
+        assert all(1 <= count <= allowed for count in per_drone.values()), (per_drone, allowed, published)
+        last = [f for f in frames if f["type"] == "telemetry" and drones[0] in f["drones"]][-1]
+        assert last["drones"][drones[0]]["seq"] >= published - 2 * len(drones) * 4  # a recent one
+        await pub.aclose()
+        await comm.disconnect()
+
+    run(scenario)
+
+
+def test_events_are_delivered_in_order_and_never_dropped(live_redis: str, user_with: Callable) -> None:
+    cookie = session_cookie(user_with(Role.OPERATOR))
+    drone = new_id()
+    count = 2000
+
+    async def scenario() -> None:
+        comm = communicator(headers=[cookie])
+        assert (await comm.connect(timeout=5))[0]
+        await comm.receive_from(timeout=5)
+        pub = aioredis.Redis.from_url(live_redis)
+        pipe = pub.pipeline(transaction=False)
+        for index in range(count):  # as the bridge's writer does: one pipeline, telemetry mixed in
+            pipe.publish(keys.EVENTS, log_event(drone, index))
+            pipe.publish(keys.telem_channel(drone), telemetry(drone, index))
+        await pipe.execute()
+        frames = await frames_until(comm, lambda f: sum(x["type"] == "event" for x in f) >= count, 30)
+        texts = [f["event"]["text"] for f in frames if f["type"] == "event"]
+        assert texts == [f"line {index}" for index in range(count)]
+        await pub.aclose()
+        await comm.disconnect()
+
+    run(scenario)
+
+
+def test_a_slow_client_does_not_hold_up_others_and_is_told_what_it_lost(
+    live_redis: str, user_with: Callable, settings: Any
+) -> None:
+    settings.FLEETDECK_WS_MAX_RATE_HZ = 50.0
+    settings.FLEETDECK_WS_MIN_GAP_MS = 0.0
+    settings.FLEETDECK_WS_MAX_BACKLOG = 5
+    cookie = session_cookie(user_with(Role.VIEWER))
+    drone = new_id()
+    rounds = 100
+
+    async def scenario() -> None:
+        slow = communicator(headers=[cookie], output_limit=3)  # reads nothing until the end
+        fast = communicator(headers=[cookie])
+        assert (await slow.connect(timeout=5))[0]
+        assert (await fast.connect(timeout=5))[0]
+        await fast.receive_from(timeout=5)
+        pub = aioredis.Redis.from_url(live_redis)
+        for index in range(rounds):
+            await pub.publish(keys.telem_channel(drone), telemetry(drone, index))
+            await asyncio.sleep(0.03)  # slower than the 50 Hz limit: each one is a frame
+        await pub.publish(keys.EVENTS, log_event(drone, 0))
+        fast_frames = await frames_until(fast, lambda f: bool(f) and f[-1]["type"] == "event")
+        fast_seqs = [f["drones"][drone]["seq"] for f in fast_frames if f["type"] == "telemetry"]
+        assert len(fast_seqs) >= rounds * 0.9, len(fast_seqs)  # the fast one got (nearly) all
+        assert not any(f["type"] == "dropped" for f in fast_frames)
+
+        slow_frames = await frames_until(slow, lambda f: bool(f) and f[-1]["type"] == "event")
+        dropped = sum(f["count"] for f in slow_frames if f["type"] == "dropped")
+        slow_telemetry = [f for f in slow_frames if f["type"] == "telemetry"]
+        assert dropped >= rounds - 20, dropped
+        # Nothing is lost silently: every sample is either delivered or counted as dropped.
+        assert len(slow_telemetry) + dropped == len(fast_seqs)
+        assert slow_telemetry[-1]["drones"][drone]["seq"] == fast_seqs[-1]
+        await pub.aclose()
+        await slow.disconnect()
+        await fast.disconnect()
+
+    run(scenario)

@@ -1,0 +1,103 @@
+"""The fleet client's own checks, against real Redis with no bridge running."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+
+import pytest
+import redis
+
+from agent.protocol import ProtocolError
+from fleet.bridge import keys
+from fleet.client import BridgeTimeout, FleetClient
+from fleet.domain.drone import Drone, DroneState
+from fleet.domain.errors import DroneAssignedToMission, DroneNotFound, DroneTimedOut
+from fleet.domain.events import CommandSource, SourceKind
+from fleet.domain.settings import FleetSettings
+from fleet.tests import messages
+
+ALICE = CommandSource(SourceKind.USER, "alice")
+
+
+@pytest.fixture
+def client(bridge_redis_url: str) -> Iterator[FleetClient]:
+    client = FleetClient(bridge_redis_url, settings=FleetSettings(drone_timeout_ms=5000))
+    client.redis.flushdb()
+    yield client
+    client.redis.flushdb()
+
+
+def _store(client: FleetClient, drone: Drone, received_ms: int) -> None:
+    """Write a drone as the bridge does (record + telemetry key)."""
+    client.redis.sadd(keys.DRONES, drone.drone_id)
+    client.redis.set(keys.record(drone.drone_id), json.dumps(drone.to_record()))
+    telem = {**(drone.telemetry or {}), "receivedMs": received_ms}
+    client.redis.set(keys.telem(drone.drone_id), json.dumps(telem))
+
+
+def _ready(drone_id: str, **fields: object) -> Drone:
+    telem = messages.telemetry(drone_id)
+    return Drone(drone_id, registered_ms=telem["timestamp"], last_message_ms=1, telemetry=telem,
+                 state=DroneState.READY, **fields)  # fmt: skip
+
+
+def test_it_rejects_a_malformed_body_before_looking_at_the_drone(client: FleetClient) -> None:
+    with pytest.raises(ProtocolError) as caught:
+        client.send_command("d1", {"mode": "action", "cmd": "takeoff", "altitude": 3}, ALICE)
+    assert "altitude" in caught.value.errors
+    assert client.redis.llen(keys.COMMANDS) == 0
+
+
+def test_it_raises_not_found_for_a_drone_never_seen(client: FleetClient) -> None:
+    with pytest.raises(DroneNotFound):
+        client.send_command("ghost", {"mode": "action", "cmd": "arm"}, ALICE)
+
+
+def test_the_latest_telemetry_key_keeps_a_drone_alive_whose_record_is_old(client: FleetClient) -> None:
+    from agent.protocol import codec
+
+    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    view = client.drone("d1")
+    assert view is not None and view.drone.last_message_ms > 1
+    assert "receivedMs" not in view.telemetry
+    cmd_id = client.send_command("d1", {"mode": "action", "cmd": "arm"}, ALICE)
+    queued = json.loads(client.redis.rpop(keys.COMMANDS))
+    assert queued["message"]["cmdId"] == cmd_id and queued["message"]["droneId"] == "d1"
+    assert queued["source"] == {"kind": "user", "name": "alice", "missionId": None}
+    assert [v.drone.drone_id for v in client.drones()] == ["d1"]
+
+
+def test_it_refuses_a_drone_silent_for_longer_than_the_timeout_even_before_the_monitor(
+    client: FleetClient,
+) -> None:
+    _store(client, _ready("d1"), received_ms=1000)
+    with pytest.raises(DroneTimedOut):
+        client.send_command("d1", {"mode": "action", "cmd": "arm"}, ALICE)
+
+
+def test_it_refuses_a_mission_drone_to_anyone_else_but_always_sends_return(client: FleetClient) -> None:
+    from agent.protocol import codec
+
+    _store(client, _ready("d1", mission_id="m1"), received_ms=codec.now_ms())
+    with pytest.raises(DroneAssignedToMission):
+        client.send_command("d1", {"mode": "action", "cmd": "arm"}, ALICE)
+    client.send_command("d1", {"mode": "action", "cmd": "return"}, ALICE)
+    assert client.redis.llen(keys.COMMANDS) == 1
+
+
+def test_wait_and_mission_requests_time_out_without_a_bridge(client: FleetClient) -> None:
+    assert client.bridge_alive() is False
+    assert client.next_telemetry("d1", 0.2) is None
+    with pytest.raises(BridgeTimeout):
+        client.assign_mission("d1", "m1", timeout_s=1)
+    assert client.counters() == {}
+
+
+def test_send_and_wait_refuses_an_unknown_phase(client: FleetClient) -> None:
+    with pytest.raises(ValueError, match="until"):
+        client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "later", 1)  # type: ignore[arg-type]
+
+
+def test_bridge_redis_is_real(client: FleetClient) -> None:
+    assert isinstance(client.redis, redis.Redis) and client.redis.ping()

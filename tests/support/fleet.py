@@ -1,0 +1,237 @@
+"""Real processes for integration tests and benchmarks: the simulator, agents and a ground probe.
+
+Nothing here is a fake: the simulator and the agents run as the same CLIs a user starts, on free
+loopback ports, and :class:`GroundProbe` is a real rclpy node on this run's ROS_DOMAIN_ID.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from agent.protocol.schemas import COMMAND_MODES
+from tests.isolation import free_port
+from tests.ros_probe import RosProbe, wait_until
+
+ROOT = Path(__file__).resolve().parents[2]
+Message = dict[str, Any]
+COMMANDS, STATUS, TELEMETRY, SENSORS, HEARTBEAT = "/cmd", "/status", "/telem", "/sensors", "/ground_heartbeat"
+_command_ids = itertools.count(1)
+
+
+def distance_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
+    """Haversine distance, kept independent of the code under test on purpose."""
+    r = 6_371_000.0
+    p1, p2 = math.radians(lat1), math.radians(lat2)
+    dp, dl = p2 - p1, math.radians(lon2 - lon1)
+    a = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
+    return 2 * r * math.asin(math.sqrt(a))
+
+
+class ManagedProcess:
+    """A child process whose output is kept for the failure message and which is always stopped."""
+
+    def __init__(self, name: str, argv: list[str], env: dict[str, str] | None = None):
+        self.name = name
+        self.log_path = Path(os.environ.get("FLEETDECK_TEST_LOGS", "/tmp")) / f"{name}-{os.getpid()}.log"
+        self._log = self.log_path.open("w")
+        self.proc = subprocess.Popen(
+            argv, cwd=ROOT, stdout=self._log, stderr=subprocess.STDOUT, env={**os.environ, **(env or {})}
+        )
+
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def stop(self, sig: int = signal.SIGINT, timeout_s: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._log.close()
+        return self.proc.returncode
+
+
+class Simulator(ManagedProcess):
+    """``python -m agent.sim`` with every vehicle on its own free ports and a control socket."""
+
+    def __init__(
+        self, autopilots: list[str], speedup: float = 4.0, seed: int = 1, config: Path | None = None
+    ):
+        self.autopilots = autopilots
+        self.ports = [(free_port("udp"), free_port("tcp")) for _ in autopilots]
+        self.control_port = free_port("tcp")
+        argv = [sys.executable, "-m", "agent.sim", "--speedup", str(speedup), "--seed", str(seed)]
+        argv += ["--control-port", str(self.control_port)]
+        if config is not None:
+            argv += ["-c", str(config)]
+        else:
+            argv += ["-n", str(len(autopilots)), "--autopilot", autopilots[0]]
+        # Vehicle i listens on base+i (UDP) and base+10*i (TCP): one vehicle per process keeps the
+        # free ports exact, so tests start one simulator per vehicle unless they need a shared one.
+        udp, tcp = self.ports[0]
+        argv += ["--udp-base", str(udp), "--tcp-base", str(tcp)]
+        super().__init__(f"sim-{udp}", argv)
+        wait_until(self._control_ready, 20, f"the simulator's control socket\n{self.output()}")
+
+    def fc_url(self, index: int = 0) -> str:
+        udp, tcp = self.ports[index]
+        return f"udp://127.0.0.1:{udp}" if self.autopilots[index] == "px4" else f"tcp://127.0.0.1:{tcp}"
+
+    def _control_ready(self) -> bool:
+        if self.proc.poll() is not None:
+            raise AssertionError(f"simulator exited with {self.proc.returncode}:\n{self.output()}")
+        with contextlib.suppress(OSError):
+            socket.create_connection(("127.0.0.1", self.control_port), timeout=0.5).close()
+            return True
+        return False
+
+    def control(self, request: Message) -> Message:
+        """One request on the control socket; raises when the simulator answers ok: false."""
+        with socket.create_connection(("127.0.0.1", self.control_port), timeout=5) as s:
+            s.sendall((json.dumps(request) + "\n").encode())
+            reply = json.loads(s.makefile().readline())
+        if not reply.get("ok"):
+            raise AssertionError(f"simulator refused {request}: {reply}")
+        return reply
+
+    def truth(self, vehicle: int = 0) -> Message:
+        """The simulator's true state of a vehicle: the ground truth tests compare against."""
+        reply = self.control({"vehicle": vehicle, "query": "state"})
+        return reply.get("state", reply)
+
+    def fault(self, vehicle: int = 0, **fault: Any) -> Message:
+        return self.control({"vehicle": vehicle, **fault})
+
+
+class Agent(ManagedProcess):
+    """``python -m agent DRONE_ID -c cfg.yml`` with the given configuration."""
+
+    def __init__(self, drone_id: str, config: Message, tmp: Path):
+        self.drone_id = drone_id
+        self.config_path = tmp / f"{drone_id}.yml"
+        self.config_path.write_text(yaml.safe_dump(config))
+        super().__init__(
+            f"agent-{drone_id}", [sys.executable, "-m", "agent", drone_id, "-c", str(self.config_path)]
+        )
+
+
+class GroundProbe(RosProbe):
+    """A ROS 2 node playing the ground: sends commands, records every status and telemetry message."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        for topic in (STATUS, TELEMETRY, SENSORS):
+            self.subscribe(topic)
+        for topic in (COMMANDS, HEARTBEAT):
+            self.wait_for_subscribers(topic)
+
+    @property
+    def statuses(self) -> list[Message]:
+        return self.messages(STATUS)
+
+    # Sending -------------------------------------------------------------------------------------
+    def publish_raw(self, data: str) -> None:
+        self.publish(COMMANDS, data)
+
+    def send(self, drone_id: str, cmd: str, mode: str | None = None, **params: Any) -> str:
+        """Publish a command with a fresh cmdId and return that id."""
+        cmd_id = f"t{next(_command_ids)}"
+        message = {"droneId": drone_id, "timestamp": int(time.time() * 1000), "cmdId": cmd_id,
+                   "mode": mode or COMMAND_MODES[cmd], "cmd": cmd, **params}  # fmt: skip
+        self.publish(COMMANDS, message)
+        return cmd_id
+
+    def heartbeat(self) -> None:
+        self.publish(HEARTBEAT, {"source": "ground", "timestamp": int(time.time() * 1000)})
+
+    # Reading -------------------------------------------------------------------------------------
+    def statuses_of(self, cmd_id: str) -> list[Message]:
+        return [s for s in self.statuses if s.get("cmdId") == cmd_id]
+
+    def states_of(self, cmd_id: str) -> list[str]:
+        return [s["state"] for s in self.statuses_of(cmd_id)]
+
+    def wait_state(self, cmd_id: str, state: str, timeout_s: float = 60) -> Message:
+        """Wait for a status of ``cmd_id`` in ``state``; fails at once on an unexpected failure."""
+
+        def found() -> Message | None:
+            for s in self.statuses_of(cmd_id):
+                if s["state"] == state:
+                    return s
+                if s["state"] == "failure" and state != "failure":
+                    raise AssertionError(f"command {cmd_id} failed: {s}")
+            return None
+
+        return wait_until(found, timeout_s, f"{state} of command {cmd_id}; got {self.states_of(cmd_id)}")
+
+    def system_states(self, drone_id: str) -> list[str]:
+        return [
+            s["state"] for s in self.statuses if s.get("component") == "system" and s["droneId"] == drone_id
+        ]
+
+    def wait_system(self, drone_id: str, state: str, timeout_s: float = 30) -> None:
+        wait_until(lambda: state in self.system_states(drone_id), timeout_s,
+                   f"system status {state}; got {self.system_states(drone_id)}")  # fmt: skip
+
+    def latest(self, drone_id: str) -> Message | None:
+        return next((t for t in reversed(self.messages(TELEMETRY)) if t["droneId"] == drone_id), None)
+
+    def wait_telemetry(
+        self, drone_id: str, predicate: Callable[[Message], bool], timeout_s: float, what: str
+    ) -> Message:
+        def check() -> Message | None:
+            t = self.latest(drone_id)
+            return t if t is not None and predicate(t) else None
+
+        return wait_until(
+            check, timeout_s, f"telemetry of {drone_id} where {what}; last {self.latest(drone_id)}"
+        )
+
+
+@contextlib.contextmanager
+def flying_stack(
+    tmp: Path, autopilot: str = "px4", drone_id: str = "drone01", speedup: float = 4.0, **config: Any
+) -> Iterator[tuple[Simulator, Agent, GroundProbe]]:
+    """A simulator with one vehicle, its agent and a ground probe, torn down whatever happens."""
+    sim = Simulator([autopilot], speedup=speedup)
+    agent = probe = None
+    try:
+        agent = Agent(drone_id, {"port": sim.fc_url(), "telemetryRateMs": 200, "maxSpeed": 5,
+                                 "takeoffAltitude": 3, **config}, tmp)  # fmt: skip
+        probe = GroundProbe()
+        probe.wait_telemetry(
+            drone_id,
+            lambda t: t["home"] is not None and t["gpsInfo"]["fixType"] in ("fix_3d", "fix_dgps"),
+            60,
+            "a 3D fix and a home position",
+        )
+        yield sim, agent, probe
+    except BaseException:
+        # pytest shows captured output of failing tests: the processes' logs explain most failures.
+        for proc in (agent, sim):
+            if proc is not None:
+                print(f"----- {proc.name} -----\n{proc.output()[-6000:]}")
+        raise
+    finally:
+        if probe is not None:
+            probe.close()
+        if agent is not None:
+            agent.stop()
+        sim.stop()
