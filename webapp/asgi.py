@@ -1,4 +1,5 @@
-"""ASGI entry point: HTTP goes to Django, websockets to the Channels routes the apps declare."""
+"""ASGI entry point: HTTP goes to Django, websockets to the Channels routes the apps declare, behind
+an Origin check (fleet.live.origin) and the session middleware."""
 
 from __future__ import annotations
 
@@ -13,13 +14,13 @@ django_asgi_app = get_asgi_application()
 
 from channels.auth import AuthMiddlewareStack  # noqa: E402
 from channels.routing import ProtocolTypeRouter, URLRouter  # noqa: E402
-from channels.security.websocket import AllowedHostsOriginValidator  # noqa: E402
 
+from fleet.live.origin import BrowserOriginValidator  # noqa: E402
 from webapp.routing import websocket_urlpatterns  # noqa: E402
 
 application = ProtocolTypeRouter(
     {
         "http": django_asgi_app,
-        "websocket": AllowedHostsOriginValidator(AuthMiddlewareStack(URLRouter(websocket_urlpatterns))),
+        "websocket": BrowserOriginValidator(AuthMiddlewareStack(URLRouter(websocket_urlpatterns))),
     }
 )

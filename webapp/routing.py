@@ -1,7 +1,11 @@
-"""Websocket routes of the project; the fleet app adds its live-telemetry consumer here (issue 3)."""
+"""Websocket routes of the project: the live fleet stream (fleet.live, issue 3)."""
 
 from __future__ import annotations
 
-from django.urls import URLPattern, URLResolver
+from django.urls import URLPattern, URLResolver, path
 
-websocket_urlpatterns: list[URLPattern | URLResolver] = []
+from fleet.live.consumers import FleetConsumer
+
+websocket_urlpatterns: list[URLPattern | URLResolver] = [
+    path("ws/fleet", FleetConsumer.as_asgi(), name="ws-fleet"),
+]

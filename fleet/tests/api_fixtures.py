@@ -32,7 +32,10 @@ def fleet_redis(redis_url: str, settings: Any) -> Iterator[redis.Redis]:
             client.delete(*names)
 
     clear()
-    cache.clear()  # the throttle's history
+    # The throttle's history lives in the cache: a private in-memory one, so that clearing it can
+    # never flush a Redis database that REDIS_URL may point at outside the tests.
+    settings.CACHES = {"default": {"BACKEND": "django.core.cache.backends.locmem.LocMemCache"}}
+    cache.clear()
     yield client
     clear()
     client.close()

@@ -18,19 +18,8 @@ from typing import Any
 import redis
 
 from fleet.bridge import keys
+from tests.ros_probe import wait_until as wait_for
 from tests.support.fleet import ROOT, ManagedProcess
-
-
-def wait_for(predicate: Callable[[], Any], timeout_s: float, what: str, interval_s: float = 0.05) -> Any:
-    """Poll until ``predicate`` returns something truthy; fail naming ``what``."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:.0f} s waiting for {what}")
-        time.sleep(interval_s)
 
 
 def unique_topics() -> dict[str, str]:

@@ -8,11 +8,9 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-import json
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -23,6 +21,7 @@ from typing import Any
 import yaml
 
 from agent.protocol.schemas import COMMAND_MODES
+from agent.sim.control import request as control_request
 from tests.isolation import free_port
 from tests.ros_probe import RosProbe, wait_until
 
@@ -53,7 +52,8 @@ class ManagedProcess:
         )
 
     def output(self) -> str:
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         return self.log_path.read_text(errors="replace")
 
     def stop(self, sig: int = signal.SIGINT, timeout_s: float = 10.0) -> int:
@@ -78,7 +78,7 @@ class Simulator(ManagedProcess):
         self.ports = [(free_port("udp"), free_port("tcp")) for _ in autopilots]
         self.control_port = free_port("tcp")
         argv = [sys.executable, "-m", "agent.sim", "--speedup", str(speedup), "--seed", str(seed)]
-        argv += ["--control-port", str(self.control_port)]
+        argv += ["--control-port", str(self.control_port), "--bind", "127.0.0.1"]
         if config is not None:
             argv += ["-c", str(config)]
         else:
@@ -91,30 +91,32 @@ class Simulator(ManagedProcess):
         wait_until(self._control_ready, 20, f"the simulator's control socket\n{self.output()}")
 
     def fc_url(self, index: int = 0) -> str:
+        """The flight-controller URL an agent uses, by the autopilot's own SITL convention."""
+        return self.url("udp" if self.autopilots[index] == "px4" else "tcp", index)
+
+    def url(self, transport: str, index: int = 0) -> str:
+        """Every vehicle is reachable over both transports."""
         udp, tcp = self.ports[index]
-        return f"udp://127.0.0.1:{udp}" if self.autopilots[index] == "px4" else f"tcp://127.0.0.1:{tcp}"
+        return f"udp://127.0.0.1:{udp}" if transport == "udp" else f"tcp://127.0.0.1:{tcp}"
 
     def _control_ready(self) -> bool:
         if self.proc.poll() is not None:
             raise AssertionError(f"simulator exited with {self.proc.returncode}:\n{self.output()}")
         with contextlib.suppress(OSError):
-            socket.create_connection(("127.0.0.1", self.control_port), timeout=0.5).close()
+            control_request(self.control_port, {"query": "time"}, timeout=0.5)
             return True
         return False
 
     def control(self, request: Message) -> Message:
         """One request on the control socket; raises when the simulator answers ok: false."""
-        with socket.create_connection(("127.0.0.1", self.control_port), timeout=5) as s:
-            s.sendall((json.dumps(request) + "\n").encode())
-            reply = json.loads(s.makefile().readline())
+        reply = control_request(self.control_port, request)
         if not reply.get("ok"):
             raise AssertionError(f"simulator refused {request}: {reply}")
         return reply
 
     def truth(self, vehicle: int = 0) -> Message:
         """The simulator's true state of a vehicle: the ground truth tests compare against."""
-        reply = self.control({"vehicle": vehicle, "query": "state"})
-        return reply.get("state", reply)
+        return self.control({"vehicle": vehicle, "query": "state"})
 
     def fault(self, vehicle: int = 0, **fault: Any) -> Message:
         return self.control({"vehicle": vehicle, **fault})

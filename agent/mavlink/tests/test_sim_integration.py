@@ -82,7 +82,7 @@ def test_it_flies_takeoff_goto_heading_hold_offboard_and_land(flight) -> None:
     target = offset(home, 20.0, 0.0, 12.0)
     fc.goto(GlobalTarget(target.lat_deg, target.lon_deg, target.alt_amsl_m, yaw_deg=0.0))
     state = wait_for(fc.state, lambda s: distance_m(s.position, target) < 1.0, 30.0, "goto target")
-    truth = sim.true_state()
+    truth = sim.truth()
     assert distance_m(GlobalPosition(truth["lat"], truth["lon"], truth["alt_amsl"]), target) < 1.5
 
     fc.set_heading(90.0)
@@ -132,7 +132,7 @@ def test_it_returns_home_above_the_minimum_return_altitude(flight) -> None:
 def test_a_refused_arm_carries_the_autopilots_reason(flight) -> None:
     sim, fc = flight
     ready(fc)
-    sim.fault("gps_loss", duration_s=600)
+    sim.fault(fault="gps_loss", duration_s=600)
     wait_for(fc.state, lambda s: not s.ready_to_arm, 10.0, "not ready after GPS loss")
     with pytest.raises(CommandRejected) as error:
         fc.arm()
@@ -147,7 +147,7 @@ def test_a_refused_arm_carries_the_autopilots_reason(flight) -> None:
 def test_it_reconnects_after_link_loss_and_streams_resume(flight) -> None:
     sim, fc = flight
     ready(fc)
-    sim.fault("link_loss", duration_s=6.0 * SPEEDUP)
+    sim.fault(fault="link_loss", duration_s=6.0 * SPEEDUP)
     wait_for(fc.state, lambda s: not s.connected, 6.0, "disconnected during link loss")
     wait_for(fc.state, lambda s: s.connected, 20.0, "reconnected after link loss")
     assert_positions_flow(fc)
@@ -164,7 +164,7 @@ def test_it_reconnects_after_link_loss_and_streams_resume(flight) -> None:
 def test_it_rerequests_streams_and_home_after_a_reboot(flight) -> None:
     sim, fc = flight
     ready(fc)
-    sim.fault("reboot")
+    sim.fault(fault="reboot")
     time.sleep(1.0)
     # Over UDP a quick reboot leaves no gap for the watchdog: the stale-stream check recovers it.
     assert_positions_flow(fc, within_s=10.0)

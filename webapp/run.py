@@ -1,0 +1,219 @@
+"""``python -m webapp.run [--host H] [--port P] [launcher options]``: the whole ground station with a
+simulated fleet on one machine (what ``./fleetdeck run`` calls).
+
+In order: a Redis (``REDIS_URL`` if set, else a private one, exported to every process), the
+database migrations, the operator account (created on first run), then honcho runs the Procfile
+written to ``var/run/Procfile``: the ASGI web server (daphne), the fleet bridge, a Celery worker
+and the simulated fleet (``python -m agent.launch``, by default ``-n 3 --sensor``). Once the web
+server answers, it prints the URL and how to log in. Ctrl-C (or SIGTERM) stops everything: honcho
+stops its processes (SIGTERM, SIGKILL after 5 s), then the private Redis is stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import secrets
+import shlex
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_FLEET = ["-n", "3", "--sensor"]
+#: Under honcho's 5 s between SIGTERM and SIGKILL, so the launcher stops its agents itself.
+FLEET_GRACE_S = "4"
+OPERATOR_ENV = "FLEETDECK_OPERATOR"
+PASSWORD_ENV = "FLEETDECK_OPERATOR_PASSWORD"
+
+
+def say(text: str) -> None:
+    sys.stdout.write(f"fleetdeck: {text}\n")
+    sys.stdout.flush()
+
+
+def parse_args(argv: list[str] | None) -> tuple[argparse.Namespace, list[str]]:
+    parser = argparse.ArgumentParser(
+        prog="./fleetdeck run",
+        description="Run the ground station with a simulated fleet; other options go to the launcher "
+        "(python -m agent.launch --help), default: -n 3 --sensor.",
+    )
+    parser.add_argument("--host", default=os.environ.get("FLEETDECK_HOST", "127.0.0.1"), help="web address")
+    parser.add_argument(
+        "--port", type=int, default=int(os.environ.get("FLEETDECK_PORT", "8000")), help="web port (8000)"
+    )
+    parser.add_argument("--no-fleet", action="store_true", help="ground station only, no simulated drones")
+    args, fleet = parser.parse_known_args(argv)
+    if not 0 < args.port < 65536:
+        parser.error(f"--port: {args.port} is not a TCP port")
+    return args, fleet or list(DEFAULT_FLEET)
+
+
+def check_port_free(host: str, port: int) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind((host, port))
+        except OSError as exc:
+            raise SystemExit(
+                f"fleetdeck: cannot serve on {host}:{port} ({exc.strerror}); use --port"
+            ) from None
+
+
+def start_redis() -> str:
+    """``REDIS_URL``, or a private server that ignores the terminal's Ctrl-C: it must outlive the
+    processes that still write to it while they stop, and is stopped last, at exit."""
+    from webapp.redis_server import ensure_redis
+
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # inherited by the child
+    try:
+        url = ensure_redis()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+    os.environ["REDIS_URL"] = url
+    return url
+
+
+@dataclass
+class Operator:
+    username: str
+    password: str | None  # None: not known to this script (chosen by the user, or reset)
+    token: str
+    created: bool
+
+
+def prepare_database(var_dir: Path) -> Operator:
+    """Migrate, and make sure the operator account exists; its generated password is kept in
+    ``var/operator.json`` (mode 0600) so that later runs can print it again."""
+    import django
+    from django.core.management import call_command
+
+    os.environ.setdefault("DJANGO_SETTINGS_MODULE", "webapp.settings")
+    django.setup()
+    from django.contrib.auth import get_user_model
+    from django.db import connections
+    from rest_framework.authtoken.models import Token
+
+    say("applying database migrations")
+    call_command("migrate", interactive=False, verbosity=0)
+    username = os.environ.get(OPERATOR_ENV, "operator").strip() or "operator"
+    saved_path = var_dir / "operator.json"
+    saved = json.loads(saved_path.read_text()) if saved_path.is_file() else {}
+    user = get_user_model().objects.filter(username=username).first()
+    created = user is None
+    if created:
+        chosen = os.environ.get(PASSWORD_ENV, "").strip()
+        password = chosen or secrets.token_urlsafe(12)
+        call_command("create_operator", username, password=password, stdout=open(os.devnull, "w"))  # noqa: SIM115
+        user = get_user_model().objects.get(username=username)
+        saved = {"username": username, "password": None if chosen else password}
+        saved_path.write_text(json.dumps(saved))
+        saved_path.chmod(0o600)
+    token, _ = Token.objects.get_or_create(user=user)
+    password = saved.get("password") if saved.get("username") == username else None
+    if password is not None and not user.check_password(password):
+        password = None  # changed since: do not print a stale one
+    connections.close_all()
+    return Operator(username, password, token.key, created)
+
+
+def procfile(host: str, port: int, fleet: list[str] | None) -> str:
+    """One line per process; ``exec`` so that honcho's signals reach the program, not a shell."""
+    python = shlex.quote(sys.executable)
+    lines = {
+        "web": f"exec {python} -m daphne -b {shlex.quote(host)} -p {port} webapp.asgi:application",
+        "bridge": f"exec {python} manage.py fleet_bridge",
+        "worker": f"exec {python} -m celery -A webapp worker --concurrency 2 --loglevel INFO",
+    }
+    if fleet is not None:
+        if "--grace" not in fleet:
+            fleet = [*fleet, "--grace", FLEET_GRACE_S]
+        lines["fleet"] = f"exec {python} -m agent.launch {shlex.join(fleet)}"
+    return "".join(f"{name}: {command}\n" for name, command in lines.items())
+
+
+def banner(url: str, operator: Operator, redis_url: str) -> str:
+    if operator.password is not None:
+        login = f"user {operator.username!r}, password {operator.password!r}"
+    else:
+        login = (
+            f"user {operator.username!r} with the password you chose (or: python manage.py "
+            f"create_operator {operator.username} --reset-password --password NEW)"
+        )
+    first = " (created now)" if operator.created else ""
+    return "\n".join(
+        [
+            "",
+            f"  Fleetdeck ground station: {url}/",
+            f"  Operator{first}: {login}",
+            f"  API token: {operator.token}",
+            f"    curl -H 'Authorization: Token {operator.token}' {url}/api/drones",
+            f"  API docs: {url}/api/docs     live stream: {url.replace('http', 'ws', 1)}/ws/fleet"
+            f"?token={operator.token}",
+            f"  Redis: {redis_url}     Ctrl-C stops everything.",
+            "",
+        ]
+    )
+
+
+def announce_when_up(url: str, text: str, stop: threading.Event, timeout_s: float = 90.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not stop.is_set() and time.monotonic() < deadline:
+        try:
+            with urllib.request.urlopen(f"{url}/healthz", timeout=1) as response:
+                if response.status == 200:
+                    sys.stdout.write(text + "\n")
+                    sys.stdout.flush()
+                    return
+        except OSError:
+            pass
+        stop.wait(0.5)
+    if not stop.is_set():
+        say(f"the web server did not answer on {url}/healthz within {timeout_s:.0f} s; see its output")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args, fleet = parse_args(argv)
+    check_port_free(args.host, args.port)
+    os.chdir(ROOT)
+    redis_url = start_redis()
+    say(f"Redis at {redis_url}")
+    from webapp.settings import VAR_DIR
+
+    operator = prepare_database(VAR_DIR)
+    run_dir = VAR_DIR / "run"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    path = run_dir / "Procfile"
+    path.write_text(procfile(args.host, args.port, None if args.no_fleet else fleet))
+    say(f"starting the processes of {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}")
+
+    url = f"http://{args.host}:{args.port}"
+    honcho = subprocess.Popen([sys.executable, "-m", "honcho", "-f", str(path), "-d", str(ROOT), "start"])
+    stop = threading.Event()
+
+    def forward(signum: int, frame: FrameType | None) -> None:
+        # Ctrl-C reaches honcho directly (same process group); SIGTERM sent to us is passed on.
+        stop.set()
+        if signum == signal.SIGTERM and honcho.poll() is None:
+            honcho.send_signal(signal.SIGTERM)
+
+    signal.signal(signal.SIGINT, forward)
+    signal.signal(signal.SIGTERM, forward)
+    announce = (url, banner(url, operator, redis_url), stop)
+    threading.Thread(target=announce_when_up, args=announce, daemon=True).start()
+    status = honcho.wait()
+    stop.set()
+    say("stopped" if status in (0, 130, 143, -2, -15) else f"honcho exited with status {status}")
+    return 0 if status in (0, 130, 143, -2, -15) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
