@@ -32,8 +32,7 @@ DRONE = "bench01"
 def measure(autopilot: str, seconds: float) -> None:
     with tempfile.TemporaryDirectory() as tmp, flying_stack(Path(tmp), autopilot, DRONE, 1.0) as stack:
         _sim, agent, probe = stack
-        arm = probe.send(DRONE, "arm")
-        probe.wait_state(arm, "success", 15)
+        probe.arm_when_ready(DRONE)
         takeoff = probe.send(DRONE, "takeoff", alt=10)
         probe.wait_state(takeoff, "finish", 60)
         proc = psutil.Process(agent.proc.pid)

@@ -52,15 +52,7 @@ def test_a_lost_flight_controller_is_reported_and_recovered(tmp_path, fault, lon
         # Streams are requested again after the reconnection: telemetry keeps flowing, and once the
         # rebooted autopilot has a fix and a home again it arms.
         probe.wait_telemetry(DRONE, lambda t: t["home"] is not None, 30, "telemetry after reconnection")
-        wait_until(lambda: arms(probe), 60, "an arm to succeed after the reconnection", interval_s=1)
-
-
-def arms(probe) -> bool:
-    """Send arm as an operator would after a reboot, until the autopilot says it is ready."""
-    arm = probe.send(DRONE, "arm")
-    answers = lambda: [s for s in probe.statuses_of(arm) if s["state"] in ("success", "failure")]  # noqa: E731
-    status = wait_until(answers, 10, "an answer to arm")[0]
-    return status["state"] == "success"
+        probe.arm_when_ready(DRONE)
 
 
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])

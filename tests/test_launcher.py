@@ -11,19 +11,12 @@ import threading
 from pathlib import Path
 from typing import IO
 
-import pytest
-
 from agent.protocol import validate
 from tests.isolation import free_port, free_port_base
 from tests.ros_probe import RosProbe, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 PID_ROW = re.compile(r"^launcher: (\S+)\s.*\s(simulator|agent|temperature sensor)\s+(\d+)$")
-
-pytestmark = pytest.mark.skipif(
-    not (ROOT / "agent" / "sim" / "__main__.py").exists(),
-    reason="the simulator CLI (agent.sim) is not there yet",
-)
 
 
 def _alive(pid: int) -> bool:

@@ -154,6 +154,7 @@ def banner(url: str, operator: Operator, redis_url: str) -> str:
             "",
             f"  Fleetdeck ground station: {url}/",
             f"  Operator{first}: {login}",
+            f"    log in at {url}/api-auth/login/ and browse {url}/api/drones",
             f"  API token: {operator.token}",
             f"    curl -H 'Authorization: Token {operator.token}' {url}/api/drones",
             f"  API docs: {url}/api/docs     live stream: {url.replace('http', 'ws', 1)}/ws/fleet"

@@ -183,6 +183,23 @@ class GroundProbe(RosProbe):
 
         return wait_until(found, timeout_s, f"{state} of command {cmd_id}; got {self.states_of(cmd_id)}")
 
+    def answer(self, cmd_id: str, timeout_s: float = 10) -> Message:
+        """The first success or failure status of ``cmd_id``."""
+        return wait_until(
+            lambda: next((s for s in self.statuses_of(cmd_id) if s["state"] in ("success", "failure")), None),
+            timeout_s,
+            f"an answer to command {cmd_id}",
+        )
+
+    def arm_when_ready(self, drone_id: str, timeout_s: float = 60) -> None:
+        """Arm as an operator does after a (re)boot: retry while the autopilot is still initialising."""
+        wait_until(
+            lambda: self.answer(self.send(drone_id, "arm"))["state"] == "success",
+            timeout_s,
+            f"{drone_id} to accept an arm",
+            interval_s=1,
+        )
+
     def system_states(self, drone_id: str) -> list[str]:
         return [
             s["state"] for s in self.statuses if s.get("component") == "system" and s["droneId"] == drone_id
