@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 from jsonschema import Draft202012Validator
 
 from agent.protocol.schemas import LINK_LOSS_ACTIONS
+from agent.yamlfile import read_yaml
 
 _TOPIC = {"type": "string", "pattern": r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$"}
 
@@ -143,18 +143,5 @@ def load_config(path: str | Path | None) -> AgentConfig:
     if path is None:
         return validate_config({})
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise ConfigError(f"{source}: cannot read the file: {reason}") from None
-    try:
-        values = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        where = ""
-        mark = getattr(exc, "problem_mark", None)
-        if mark is not None:
-            where = f" at line {mark.line + 1}, column {mark.column + 1}"
-        problem = getattr(exc, "problem", None) or "syntax error"
-        raise ConfigError(f"{source}: invalid YAML{where}: {problem}") from None
+    values = read_yaml(path, ConfigError)
     return validate_config(values, source)

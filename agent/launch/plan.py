@@ -22,6 +22,7 @@ from agent.geo import destination
 from agent.protocol.schemas import DRONE_ID_PATTERN
 from agent.sim.config import AUTOPILOTS, default_spawn, parse_vehicle
 from agent.sim.config import ConfigError as SimConfigError
+from agent.yamlfile import read_yaml
 
 #: MAVLink system ids run 1-254, one per vehicle.
 MAX_VEHICLES = 254
@@ -204,17 +205,7 @@ def plan_from_entries(
 def plan_from_file(path: str | Path, **options: Any) -> FleetPlan:
     """Read and validate a fleet YAML file; see :func:`plan_from_entries` for ``options``."""
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise LaunchError(f"{source}: cannot read the file: {reason}") from None
-    try:
-        entries = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise LaunchError(f"{source}: invalid YAML{where}: {getattr(exc, 'problem', None) or exc}") from None
+    entries = read_yaml(path, LaunchError)
     return plan_from_entries(entries, source, **options)
 
 

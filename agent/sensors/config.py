@@ -12,11 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 from jsonschema import Draft202012Validator
 
 from agent.protocol.schemas import DRONE_ID_PATTERN, LATITUDE, LONGITUDE
 from agent.sensors.heat import HeatSource
+from agent.yamlfile import read_yaml
 
 _TOPIC = {"type": "string", "pattern": r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$"}
 #: Plausible air and fire temperatures in °C: beyond them the file is surely a typo.
@@ -131,17 +131,5 @@ def validate_sensor_config(values: Any, source: str = "configuration") -> Sensor
 def load_sensor_config(path: str | Path) -> SensorConfig:
     """Read and validate a YAML file."""
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise SensorConfigError(f"{source}: cannot read the file: {reason}") from None
-    try:
-        values = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise SensorConfigError(
-            f"{source}: invalid YAML{where}: {getattr(exc, 'problem', None) or exc}"
-        ) from None
+    values = read_yaml(path, SensorConfigError)
     return validate_sensor_config(values, source)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
+from agent.yamlfile import read_yaml
 
 AUTOPILOTS = ("px4", "ardupilot")
 FAULT_TYPES = (
@@ -252,12 +252,7 @@ def default_spawn(index: int, lat: float = DEFAULT_LAT, lon: float = DEFAULT_LON
 def load_fleet(path: str | Path, default_autopilot: str = "px4") -> tuple[VehicleConfig, ...]:
     """Read the ``simulator`` part of every entry of a fleet file (seed Example 27)."""
     p = Path(path)
-    try:
-        raw = yaml.safe_load(p.read_text())
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML ({exc})") from exc
+    raw = read_yaml(p, ConfigError)
     if not isinstance(raw, list) or not raw:
         raise ConfigError(f"{p}: must be a non-empty list of {{simulator: ..., fleetman: ...}} entries")
     vehicles = []
