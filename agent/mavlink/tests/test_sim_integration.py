@@ -71,7 +71,7 @@ CROSSED = [("px4", "tcp"), ("ardupilot", "udp")]
 def test_it_flies_takeoff_goto_heading_hold_offboard_and_land(flight) -> None:
     sim, fc = flight
     state = ready(fc)
-    assert state.autopilot == sim.autopilot
+    assert state.autopilot == sim.autopilots[0]
     home = state.home
     with pytest.raises(CommandRejected, match="disarmed"):
         fc.takeoff(10.0)
@@ -136,7 +136,7 @@ def test_a_refused_arm_carries_the_autopilots_reason(flight) -> None:
     wait_for(fc.state, lambda s: not s.ready_to_arm, 10.0, "not ready after GPS loss")
     with pytest.raises(CommandRejected) as error:
         fc.arm()
-    expected = "PreArm:" if sim.autopilot == "ardupilot" else "Preflight Fail"
+    expected = "PreArm:" if sim.autopilots[0] == "ardupilot" else "Preflight Fail"
     assert error.value.reason.startswith(expected), error.value.reason
     assert not fc.state().armed
 
