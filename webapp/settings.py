@@ -83,6 +83,15 @@ except ValueError as exc:
     raise ImproperlyConfigured(f"environment variable DATABASE_URL is not a database URL: {exc}") from None
 if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
     Path(DATABASES["default"]["NAME"]).parent.mkdir(parents=True, exist_ok=True)
+    # The bridge writes the event log and telemetry history every few hundred ms while the web
+    # process writes too (sessions, tokens, accounts). A deferred transaction that reads and then
+    # writes fails at once with "database is locked" when another process writes meanwhile (SQLite
+    # skips the busy wait to avoid a deadlock): take the write lock at BEGIN and wait for it, and
+    # use WAL so that readers never wait for the bridge's batches.
+    DATABASES["default"].setdefault("OPTIONS", {})
+    DATABASES["default"]["OPTIONS"].setdefault("transaction_mode", "IMMEDIATE")
+    DATABASES["default"]["OPTIONS"].setdefault("timeout", 20)
+    DATABASES["default"]["OPTIONS"].setdefault("init_command", "PRAGMA journal_mode=WAL;")
 
 DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
 

@@ -267,7 +267,9 @@ def derive_state(drone: Drone) -> DroneState:
     4. ``active`` — the drone executes a command: one reported started (or queued) and not yet
        finished, cancelled, stopped or failed; or the autopilot flies a task of its own (flight
        mode takeoff, land, return_to_launch, mission; landed state taking_off or landing), which
-       covers automatic returns and a ground restarted mid-command.
+       covers automatic returns and a ground restarted mid-command. The flight mode counts only
+       while armed: PX4 and ArduPilot stay in land / return_to_launch after landing and disarming,
+       and a disarmed drone on the ground executes nothing.
     5. ``hold`` — airborne with nothing to do: "hovering on air" (see :func:`is_airborne`).
     6. ``ready`` — on the ground, armed or not, "landed and ready to be commanded".
     """
@@ -281,7 +283,7 @@ def derive_state(drone: Drone) -> DroneState:
     if (
         drone.current_command is not None
         or drone.queued_command is not None
-        or telemetry.get("flight_mode") in BUSY_FLIGHT_MODES
+        or (telemetry.get("armed") and telemetry.get("flight_mode") in BUSY_FLIGHT_MODES)
         or telemetry.get("landed_state") in BUSY_LANDED_STATES
     ):
         return DroneState.ACTIVE

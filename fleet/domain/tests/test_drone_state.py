@@ -72,6 +72,11 @@ def test_an_autopilot_task_makes_the_drone_active_without_a_known_command() -> N
         assert derive_state(drone_with(flying(clock, landed_state=landed))) is DroneState.ACTIVE
 
 
+def test_a_drone_disarmed_on_the_ground_after_a_return_or_landing_is_ready() -> None:
+    for mode in ("land", "return_to_launch", "mission"):
+        assert derive_state(drone_with(telemetry(clock, flight_mode=mode))) is DroneState.READY
+
+
 def test_an_airborne_drone_with_nothing_to_do_holds() -> None:
     assert derive_state(drone_with(flying(clock))) is DroneState.HOLD
 
