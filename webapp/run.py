@@ -115,8 +115,10 @@ def prepare_database(var_dir: Path) -> Operator:
         call_command("create_operator", username, password=password, stdout=open(os.devnull, "w"))  # noqa: SIM115
         user = get_user_model().objects.get(username=username)
         saved = {"username": username, "password": None if chosen else password}
-        saved_path.write_text(json.dumps(saved))
-        saved_path.chmod(0o600)
+        var_dir.mkdir(parents=True, exist_ok=True)  # not there yet when the database is not SQLite
+        # Created private: the password is never readable by others, not even for a moment.
+        with os.fdopen(os.open(saved_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600), "w") as out:
+            out.write(json.dumps(saved))
     token, _ = Token.objects.get_or_create(user=user)
     password = saved.get("password") if saved.get("username") == username else None
     if password is not None and not user.check_password(password):
