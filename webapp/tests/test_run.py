@@ -1,5 +1,5 @@
-"""The Procfile and options of ``./fleetdeck run`` (webapp/run.py); the full run is verified by hand
-(it starts ROS 2, a simulator and four long-lived processes)."""
+"""The Procfile and options of ``./fleetdeck run`` (webapp/run.py); the full run is tested end to end
+in tests/test_run_command.py."""
 
 from __future__ import annotations
 
