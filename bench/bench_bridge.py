@@ -35,13 +35,12 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-import psutil
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from common import ROOT, CpuMeter, bridge_env, migrate, percentile, start_bridge
 
-from agent.ros_env import apply_defaults  # noqa: E402
-from tests.isolation import claim_ros_domain  # noqa: E402
+from agent.ros_env import apply_defaults
+from tests.isolation import claim_ros_domain
 
 REDIS_DB = 8
 
@@ -83,7 +82,7 @@ class CommandProbe:
     cmd topic and answers at once with a ``success`` status, while :meth:`run` sends commands with
     the fleet client and times both legs: client -> agent, and agent status -> client."""
 
-    def __init__(self, redis_url: str, base: str):
+    def __init__(self, redis_url: str, cmd_topic: str, status_topic: str):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -95,8 +94,8 @@ class CommandProbe:
         self._String = String
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
         self.node = rclpy.create_node(f"bench_cmd_{uuid.uuid4().hex[:6]}")
-        self._status = self.node.create_publisher(String, f"{base}/status", qos)
-        self.node.create_subscription(String, f"{base}/cmd", self._on_command, qos)
+        self._status = self.node.create_publisher(String, status_topic, qos)
+        self.node.create_subscription(String, cmd_topic, self._on_command, qos)
         self.arrived: dict[str, int] = {}
         self.answered: dict[str, int] = {}
         self._executor = SingleThreadedExecutor()
@@ -148,11 +147,8 @@ class CommandProbe:
         self.node.destroy_node()
 
 
-def percentile(values: list[int], q: float) -> float:
-    if not values:
-        return float("nan")
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, int(q * len(ordered)))] / 1e6
+def ms(values_ns: list[int], q: float) -> float:
+    return percentile(values_ns, q) / 1e6
 
 
 def run_one(n: int, seconds: float, redis_url: str, database_url: str, log_dir: Path) -> dict[str, Any]:
@@ -160,37 +156,21 @@ def run_one(n: int, seconds: float, redis_url: str, database_url: str, log_dir: 
 
     client = redis.Redis.from_url(redis_url, decode_responses=True)
     client.flushdb()
-    base = f"/bench{uuid.uuid4().hex[:6]}"
-    env = {
-        **os.environ,
-        "REDIS_URL": redis_url,
-        "DATABASE_URL": database_url,
-        "FLEETDECK_TOPIC_TELEM": f"{base}/telem",
-        "FLEETDECK_TOPIC_STATUS": f"{base}/status",
-        "FLEETDECK_TOPIC_SENSORS": f"{base}/sensors",
-        "FLEETDECK_TOPIC_CMD": f"{base}/cmd",
-        "FLEETDECK_TOPIC_HEARTBEAT": f"{base}/heartbeat",
-        "FLEETDECK_DRONE_TIMEOUT_MS": "60000",
-    }
-    log = (log_dir / f"bridge-{n}.log").open("w")
-    bridge = subprocess.Popen(
-        [sys.executable, "manage.py", "fleet_bridge"], cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT
-    )
+    env = bridge_env(os.environ, redis_url, database_url)
+    bridge = start_bridge(env, log_dir / f"bridge-{n}.log", client)
     try:
-        deadline = time.monotonic() + 60
-        while not client.exists("fd:bridge:alive"):
-            if bridge.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"bridge did not start; see {log.name}")
-            time.sleep(0.1)
         sub = TelemetrySubscriber(redis_url)
         sub.start()
-        proc = psutil.Process(bridge.pid)
-        cpu0, wall0 = proc.cpu_times(), time.monotonic()
+        cpu = CpuMeter(bridge.pid).start()
         argv = [sys.executable, "bench/load_telemetry.py", "-n", str(n), "--seconds", str(seconds)]
         gen = subprocess.Popen(
-            [*argv, "--topic", f"{base}/telem"], cwd=ROOT, env=env, stdout=subprocess.PIPE, text=True
+            [*argv, "--topic", env["FLEETDECK_TOPIC_TELEM"]],
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.PIPE,
+            text=True,
         )
-        probe = CommandProbe(redis_url, base)
+        probe = CommandProbe(redis_url, env["FLEETDECK_TOPIC_CMD"], env["FLEETDECK_TOPIC_STATUS"])
         try:
             probe.run(lambda: gen.poll() is None)
         finally:
@@ -205,19 +185,13 @@ def run_one(n: int, seconds: float, redis_url: str, database_url: str, log_dir: 
             time.sleep(0.1)
             if sub.count != last:
                 last, still = sub.count, time.monotonic()
-        cpu1, wall1 = proc.cpu_times(), time.monotonic()
+        cpu.stop()
         time.sleep(1.2)  # one counter flush
         counters = {k: int(v) for k, v in client.hgetall("fd:bridge:counters").items()}
         sub.stop()
     finally:
-        bridge.terminate()
-        try:
-            bridge.wait(30)
-        except subprocess.TimeoutExpired:
-            bridge.kill()
-        log.close()
+        bridge.stop()
     load = os.getloadavg()[0]
-    cpu_s = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
     busy_s = published["seconds"]
     dropped = {k: v for k, v in counters.items() if k.startswith("dropped.")}
     return {
@@ -232,16 +206,16 @@ def run_one(n: int, seconds: float, redis_url: str, database_url: str, log_dir: 
         "lost": published["published"] - sub.count,
         "dropped_counters": dropped,
         "ingest_rate": round(sub.count / busy_s, 1),
-        "bridge_cpu_pct": round(100 * cpu_s / (wall1 - wall0), 1),
-        "p50_ms": round(percentile(sub.latencies_ns, 0.50), 2),
-        "p99_ms": round(percentile(sub.latencies_ns, 0.99), 2),
-        "max_ms": round(percentile(sub.latencies_ns, 1.0), 2),
+        "bridge_cpu_pct": round(cpu.percent, 1),
+        "p50_ms": round(ms(sub.latencies_ns, 0.50), 2),
+        "p99_ms": round(ms(sub.latencies_ns, 0.99), 2),
+        "max_ms": round(ms(sub.latencies_ns, 1.0), 2),
         "commands": len(probe.to_agent_ns),
         "command_failures": probe.failures,
-        "cmd_to_agent_p50_ms": round(percentile(probe.to_agent_ns, 0.50), 2),
-        "cmd_to_agent_p99_ms": round(percentile(probe.to_agent_ns, 0.99), 2),
-        "status_to_client_p50_ms": round(percentile(probe.to_client_ns, 0.50), 2),
-        "status_to_client_p99_ms": round(percentile(probe.to_client_ns, 0.99), 2),
+        "cmd_to_agent_p50_ms": round(ms(probe.to_agent_ns, 0.50), 2),
+        "cmd_to_agent_p99_ms": round(ms(probe.to_agent_ns, 0.99), 2),
+        "status_to_client_p50_ms": round(ms(probe.to_client_ns, 0.50), 2),
+        "status_to_client_p99_ms": round(ms(probe.to_client_ns, 0.99), 2),
     }
 
 
@@ -263,12 +237,7 @@ def main() -> None:
     redis_url = ensure_redis().rsplit("/", 1)[0] + f"/{REDIS_DB}"
     with tempfile.TemporaryDirectory(prefix="bench-bridge-") as tmp:
         database_url = f"sqlite:///{tmp}/db.sqlite3"
-        subprocess.run(
-            [sys.executable, "manage.py", "migrate", "-v0"],
-            cwd=ROOT,
-            env={**os.environ, "DATABASE_URL": database_url},
-            check=True,
-        )
+        migrate({**os.environ, "DATABASE_URL": database_url})
         print(f"ROS_DOMAIN_ID={claim.domain_id}, Redis {redis_url}, {os.cpu_count()} CPUs, "
               f"load average {os.getloadavg()[0]:.2f}", flush=True)  # fmt: skip
         header = ("drones", "load_avg", "published", "seen_by_subscriber", "lost", "ingest_rate",

@@ -17,23 +17,19 @@ import asyncio
 import json
 import multiprocessing
 import os
-import re
-import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
-import urllib.request
 from pathlib import Path
 
-import psutil
 import redis
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from webapp.redis_server import ensure_redis  # noqa: E402
+from common import CpuMeter, create_user, free_port, migrate, percentile, start_daphne
+
+from webapp.redis_server import ensure_redis
 
 TICK_S = 0.01
 
@@ -125,19 +121,6 @@ async def run_clients(port: int, token: str, clients: int, seconds: float, warmu
     return stats
 
 
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def percentile(values: list[float], q: float) -> float:
-    if not values:
-        return float("nan")
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-n", "--drones", type=int, default=100)
@@ -152,64 +135,27 @@ def main() -> int:
     env = dict(
         os.environ, REDIS_URL=redis_url, DATABASE_URL=f"sqlite:///{work / 'db.sqlite3'}", LOG_LEVEL="WARNING"
     )
-    python = sys.executable
-    subprocess.run([python, "manage.py", "migrate", "-v", "0"], cwd=ROOT, env=env, check=True)
-    out = subprocess.run(
-        [
-            python,
-            "manage.py",
-            "create_operator",
-            "bench",
-            "--role",
-            "viewer",
-            "--password",
-            "bench-pw-1",
-            "--token",
-        ],
-        cwd=ROOT,
-        env=env,
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
-    token = re.search(r"API token of 'bench': (\w+)", out).group(1)
-    port = free_port()
-    daphne = subprocess.Popen(
-        [python, "-m", "daphne", "-v", "0", "-b", "127.0.0.1", "-p", str(port), "webapp.asgi:application"],
-        cwd=ROOT,
-        env=env,
-    )
+    migrate(env)
+    token = create_user(env, "bench", "viewer")
+    port = free_port("tcp")
+    daphne = start_daphne(env, port, work / "daphne.log")
     try:
-        deadline = time.monotonic() + 30
-        while True:
-            try:
-                urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).close()
-                break
-            except OSError:
-                if time.monotonic() > deadline or daphne.poll() is not None:
-                    raise SystemExit("daphne did not start") from None
-                time.sleep(0.2)
         counter = multiprocessing.Value("q", 0)
         pub = multiprocessing.Process(
             target=publisher, args=(redis_url, args.drones, args.rate, args.duration, counter), daemon=True
         )
-        web = psutil.Process(daphne.pid)
-        web.cpu_percent()
+        cpu = CpuMeter(daphne.pid)
         clients_task = run_clients(port, token, args.clients, args.duration + 1.0, args.warmup)
         pub.start()
-        cpu_start = web.cpu_times()
-        t0 = time.monotonic()
+        cpu.start()
         stats = asyncio.run(clients_task)
-        elapsed = time.monotonic() - t0
-        cpu = web.cpu_times()
+        cpu.stop()
         pub.join(10)
     finally:
-        daphne.terminate()
-        daphne.wait(10)
+        daphne.stop()
     published = counter.value
     counted = published * (args.duration - args.warmup) / args.duration
     lat = [x for s in stats for x in s["latencies_ms"]]
-    daphne_cpu = (cpu.user + cpu.system - cpu_start.user - cpu_start.system) / elapsed
     print(
         f"drones={args.drones} rate={args.rate:g}Hz clients={len(stats)} duration={args.duration:g}s "
         f"published={published} ({published / args.duration:.0f} msg/s)"
@@ -225,7 +171,7 @@ def main() -> int:
         f"max={max(lat, default=float('nan')):.1f} ms "
         f"mean={statistics.fmean(lat) if lat else float('nan'):.1f} ms"
     )
-    print(f"daphne CPU: {100 * daphne_cpu:.0f}% of one core")
+    print(f"daphne CPU: {cpu.percent:.0f}% of one core")
     return 0
 
 

@@ -4,6 +4,11 @@ One publisher, messages spread evenly over time; each message is a valid telemet
 Example 19) plus ``sentNs``, the wall clock at publish time in ns, so a consumer can measure
 latency. Prints one JSON line with what it published. Not a test.
 
+With ``--cmd-topic`` and ``--status-topic`` the same node also plays the agents for commands: it
+answers every command addressed to one of its drones at once with a ``success`` status, and the JSON
+line lists, per ``cmdId``, when the command arrived and when the status was published (wall clock
+ns), so a benchmark can time both legs of the command path.
+
     .venv/bin/python bench/load_telemetry.py -n 1000 --seconds 20 [--rate-hz 5] [--topic /telem]
 """
 
@@ -12,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -36,6 +42,75 @@ def message(drone_id: str, index: int, seq: int) -> str:
     )
 
 
+class CommandResponder:
+    """Subscribes to the command topic and answers each command for ``drone_ids`` with ``success``.
+
+    Spun by its own executor thread so the publishing loop never waits for it (the GIL is released
+    while that loop sleeps between bursts)."""
+
+    def __init__(self, node: object, cmd_topic: str, status_topic: str, drone_ids: set[str]):
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+
+        self._string = String
+        self._ids = drone_ids
+        qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
+        self._status = node.create_publisher(String, status_topic, qos)
+        node.create_subscription(String, cmd_topic, self._on_command, qos)
+        self.times: dict[str, list[int]] = {}
+        self._executor = SingleThreadedExecutor()
+        self._executor.add_node(node)
+        self._running = True
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while self._running:
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def _on_command(self, msg: object) -> None:
+        arrived = time.time_ns()
+        command = json.loads(msg.data)
+        if command.get("droneId") not in self._ids:
+            return
+        status = {"droneId": command["droneId"], "timestamp": arrived // 1_000_000,
+                  "command": command["cmd"], "cmdId": command["cmdId"], "state": "success"}  # fmt: skip
+        answered = time.time_ns()
+        self._status.publish(self._string(data=json.dumps(status)))
+        self.times[command["cmdId"]] = [arrived, answered]
+
+    def matched(self) -> bool:
+        return self._status.get_subscription_count() > 0
+
+    def stop(self) -> None:
+        self._running = False
+        self._thread.join(2)
+        self._executor.shutdown()
+
+
+def publish(pub: object, ids: list[str], rate: float, seconds: float) -> tuple[int, float, float]:
+    """Publish ``rate * seconds`` messages evenly over time, drone after drone; returns how many,
+    how long it took and how far the loop fell behind at worst (s)."""
+    from std_msgs.msg import String
+
+    drones = len(ids)
+    total = int(rate * seconds)
+    sent = 0
+    started = time.monotonic()
+    late_max = 0.0
+    while sent < total:
+        due = min(total, int((time.monotonic() - started) * rate) + 1)
+        if due - sent > 1:
+            late_max = max(late_max, (due - sent) / rate)
+        while sent < due:
+            i = sent % drones
+            pub.publish(String(data=message(ids[i], i, sent // drones)))
+            sent += 1
+        time.sleep(0.002)
+    return sent, time.monotonic() - started, late_max
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-n", "--drones", type=int, default=100)
@@ -44,6 +119,11 @@ def main() -> None:
     parser.add_argument("--topic", default="/telem")
     parser.add_argument("--prefix", default="load")
     parser.add_argument("--wait-match-s", type=float, default=30.0)
+    parser.add_argument("--cmd-topic", help="answer commands on this topic (with --status-topic)")
+    parser.add_argument("--status-topic", help="where the answers to commands go")
+    parser.add_argument(
+        "--linger-s", type=float, default=0.0, help="keep answering commands after publishing"
+    )
     args = parser.parse_args()
 
     apply_defaults()
@@ -63,39 +143,28 @@ def main() -> None:
     matched = pub.get_subscription_count()
 
     ids = [f"{args.prefix}{i:04d}" for i in range(args.drones)]
-    rate = args.drones * args.rate_hz
-    total = int(rate * args.seconds)
-    sent = 0
-    started = time.monotonic()
-    late_max = 0.0
-    while sent < total:
-        due = min(total, int((time.monotonic() - started) * rate) + 1)
-        if due - sent > 1:
-            late_max = max(late_max, (due - sent) / rate)
-        while sent < due:
-            i = sent % args.drones
-            pub.publish(String(data=message(ids[i], i, sent // args.drones)))
-            sent += 1
-        time.sleep(0.002)
-    elapsed = time.monotonic() - started
+    responder = None
+    if args.cmd_topic and args.status_topic:
+        responder = CommandResponder(node, args.cmd_topic, args.status_topic, set(ids))
+    sent, elapsed, late_max = publish(pub, ids, args.drones * args.rate_hz, args.seconds)
     # Reliable delivery of the tail: a writer that exits with unacknowledged samples loses them.
     from rclpy.duration import Duration
 
     acked = pub.wait_for_all_acked(Duration(seconds=30))
-    print(
-        json.dumps(
-            {
-                "drones": args.drones,
-                "published": sent,
-                "seconds": round(elapsed, 3),
-                "rate": round(sent / elapsed, 1),
-                "matched": matched,
-                "max_behind_s": round(late_max, 4),
-                "all_acked": acked,
-            }
-        ),
-        flush=True,
-    )
+    result = {
+        "drones": args.drones,
+        "published": sent,
+        "seconds": round(elapsed, 3),
+        "rate": round(sent / elapsed, 1),
+        "matched": matched,
+        "max_behind_s": round(late_max, 4),
+        "all_acked": acked,
+    }
+    if responder is not None:
+        time.sleep(args.linger_s)
+        responder.stop()
+        result["commands"] = responder.times
+    print(json.dumps(result), flush=True)
     node.destroy_node()
     rclpy.shutdown()
 

@@ -20,6 +20,7 @@ from fleet.bridge.monitor import Monitor
 from fleet.bridge.pump import CommandPump
 from fleet.bridge.redis_writer import RedisWriter
 from fleet.domain.updater import StatusUpdater
+from fleet.runtime import calm_gc
 
 log = logging.getLogger("fleet.bridge")
 
@@ -196,6 +197,7 @@ class Bridge:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self.request_stop)
         self.start()
+        calm_gc()  # after start: Django, rclpy and the restored fleet are loaded by now
         try:
             while not self._stopped.wait(1.0):
                 pass

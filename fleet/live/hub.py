@@ -27,6 +27,7 @@ from redis.exceptions import TimeoutError as RedisTimeoutError
 
 from fleet.bridge import keys
 from fleet.live.coalesce import ClientStream, LiveLimits
+from fleet.runtime import calm_gc
 
 log = logging.getLogger("fleet.live")
 
@@ -34,6 +35,8 @@ TELEMETRY_PATTERN = keys.telem_channel("*")
 _TELEM_PREFIX_LEN = len(keys.telem_channel(""))
 SUBSCRIBE_TIMEOUT_S = 5.0
 RETRY_S = 1.0
+#: Messages handled between two yields to the event loop (~60 us each: a few ms of other work waits).
+YIELD_EVERY = 50
 
 Send = Callable[[str], Awaitable[None]]
 
@@ -188,10 +191,17 @@ class Hub:
                     await pubsub.aclose()
 
     async def _dispatch(self, pubsub: aioredis.client.PubSub) -> None:
+        handled = 0
         while True:
             message = await pubsub.get_message(timeout=None)
             if message is None:
                 continue
+            handled += 1
+            if handled % YIELD_EVERY == 0:
+                # A read that finds its data already buffered never suspends: without this, a burst
+                # of thousands of messages (the bridge catching up) would hold back every flush
+                # timer and sender of this loop until the burst is parsed.
+                await asyncio.sleep(0)
             kind = message["type"]
             if kind == "pmessage":
                 drone_id = message["channel"][_TELEM_PREFIX_LEN:]
@@ -228,4 +238,5 @@ def hub_for(redis_url: str, limits: LiveLimits) -> Hub:
         for stale in [k for k, h in _hubs.items() if h.loop.is_closed()]:
             del _hubs[stale]
         hub = _hubs[key] = Hub(redis_url, limits, loop)
+        calm_gc()  # the web process is serving by the first websocket: its start-up is over
     return hub

@@ -1,0 +1,161 @@
+"""What the benchmarks share: the real processes they start (bridge, daphne), their environment,
+a viewer/operator token, CPU meters and percentiles. Not a test helper: nothing here asserts.
+
+Every child gets its configuration through the environment (``REDIS_URL``, ``DATABASE_URL``, private
+ROS 2 topics), so a benchmark never touches the developer's database or another run's topics.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import time
+import urllib.request
+import uuid
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import IO, Any
+
+import psutil
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from tests.isolation import free_port  # noqa: E402
+
+__all__ = ["ROOT", "Child", "CpuMeter", "bridge_env", "create_user", "free_port", "migrate",
+           "percentile", "start_bridge", "start_daphne", "wait_redis_key"]  # fmt: skip
+
+PYTHON = sys.executable
+
+
+def percentile(values: Iterable[float], q: float) -> float:
+    """The ``q`` quantile (0..1) by rank, NaN when there is nothing."""
+    ordered = sorted(values)
+    if not ordered:
+        return float("nan")
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def bridge_env(base_env: Mapping[str, str], redis_url: str, database_url: str) -> dict[str, str]:
+    """Environment for the bridge and the web server: private topics under a random prefix (the
+    ``FLEETDECK_TOPIC_*`` settings), the bench's Redis and database, a drone timeout long enough that
+    a loaded machine never times a synthetic drone out."""
+    base = f"/bench{uuid.uuid4().hex[:6]}"
+    return {
+        **base_env,
+        "REDIS_URL": redis_url,
+        "DATABASE_URL": database_url,
+        "FLEETDECK_TOPIC_TELEM": f"{base}/telem",
+        "FLEETDECK_TOPIC_STATUS": f"{base}/status",
+        "FLEETDECK_TOPIC_SENSORS": f"{base}/sensors",
+        "FLEETDECK_TOPIC_CMD": f"{base}/cmd",
+        "FLEETDECK_TOPIC_HEARTBEAT": f"{base}/heartbeat",
+        "FLEETDECK_DRONE_TIMEOUT_MS": "60000",
+    }
+
+
+def migrate(env: Mapping[str, str]) -> None:
+    subprocess.run([PYTHON, "manage.py", "migrate", "-v", "0"], cwd=ROOT, env=dict(env), check=True)
+
+
+def create_user(env: Mapping[str, str], username: str, role: str) -> str:
+    """Create (or reset) ``username`` with ``role`` in the env's database; returns its API token."""
+    out = subprocess.run(
+        [PYTHON, "manage.py", "create_operator", username, "--role", role, "--password", "bench-pw-1",
+         "--token"],
+        cwd=ROOT, env=dict(env), check=True, capture_output=True, text=True,
+    ).stdout  # fmt: skip
+    found = re.search(rf"API token of '{re.escape(username)}': (\w+)", out)
+    if found is None:
+        raise RuntimeError(f"create_operator printed no token: {out!r}")
+    return found.group(1)
+
+
+class Child:
+    """A child process with its output in a log file; :meth:`stop` terminates it, then kills it."""
+
+    def __init__(self, argv: list[str], env: Mapping[str, str], log_path: Path):
+        self.log_path = log_path
+        self._log: IO[str] = log_path.open("w")
+        self.proc = subprocess.Popen(
+            argv, cwd=ROOT, env=dict(env), stdout=self._log, stderr=subprocess.STDOUT
+        )
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, timeout_s: float = 30.0) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._log.close()
+
+
+def wait_redis_key(client: Any, key: str, child: Child, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not client.exists(key):
+        if not child.alive() or time.monotonic() > deadline:
+            raise RuntimeError(f"{key} never appeared; see {child.log_path}")
+        time.sleep(0.1)
+
+
+def start_bridge(env: Mapping[str, str], log_path: Path, client: Any) -> Child:
+    """``manage.py fleet_bridge``, returned once it has announced itself alive in Redis."""
+    bridge = Child([PYTHON, "manage.py", "fleet_bridge"], env, log_path)
+    try:
+        wait_redis_key(client, "fd:bridge:alive", bridge)
+    except BaseException:
+        bridge.stop()
+        raise
+    return bridge
+
+
+def start_daphne(env: Mapping[str, str], port: int, log_path: Path, timeout_s: float = 30.0) -> Child:
+    """daphne serving ``webapp.asgi:application`` on 127.0.0.1:``port``, returned once /healthz answers."""
+    argv = [PYTHON, "-m", "daphne", "-v", "0", "-b", "127.0.0.1", "-p", str(port), "webapp.asgi:application"]
+    daphne = Child(argv, env, log_path)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).close()
+            return daphne
+        except OSError:
+            if time.monotonic() > deadline or not daphne.alive():
+                daphne.stop()
+                raise RuntimeError(f"daphne did not start; see {log_path}") from None
+            time.sleep(0.2)
+
+
+class CpuMeter:
+    """CPU time of one process (all its threads) between :meth:`start` and :meth:`stop`, as % of
+    one core."""
+
+    def __init__(self, pid: int):
+        self._proc = psutil.Process(pid)
+        self._cpu0 = self._wall0 = 0.0
+        self.percent = float("nan")
+
+    @staticmethod
+    def _cpu(proc: psutil.Process) -> float:
+        times = proc.cpu_times()
+        return times.user + times.system
+
+    def start(self) -> CpuMeter:
+        self._cpu0, self._wall0 = self._cpu(self._proc), time.monotonic()
+        return self
+
+    def stop(self) -> float:
+        cpu, wall = self._cpu(self._proc), time.monotonic()
+        self.percent = 100.0 * (cpu - self._cpu0) / max(1e-9, wall - self._wall0)
+        return self.percent
