@@ -2,12 +2,13 @@
 
 ``python bench/bench_ws.py -n 1000 -m 4 --duration 20``
 
-N synthetic drones publish telemetry at 5 Hz on ``fd:telem:<id>`` exactly as the bridge's Redis
-writer does (pipelined PUBLISHes, one pipeline per 10 ms tick, drones spread evenly over the
-period), from a separate process. M websocket clients (autobahn, one asyncio process) connect to a
-daphne serving ``webapp.asgi:application`` with a viewer token. Each telemetry message carries its
-publish time; a client notes when each drone's sample arrives. Reports p50/p99/max latency, samples
-delivered per client against those published, ``dropped`` notices, and the CPU of daphne.
+N synthetic drones publish telemetry at 5 Hz on ``fd:telem:<id>`` and ``fd:telem-batch`` exactly
+as the bridge's Redis writer does (pipelined PUBLISHes, one pipeline per 10 ms tick, drones spread
+evenly over the period), from a separate process. M websocket clients (autobahn, one asyncio
+process) connect to a daphne serving ``webapp.asgi:application`` with a viewer token. Each
+telemetry message carries its publish time; a client notes when each drone's sample arrives.
+Reports p50/p99/max latency, samples delivered per client against those published, ``dropped``
+notices, and the CPU of daphne.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from common import CpuMeter, create_user, free_port, migrate, percentile, start_daphne
 
+from fleet.bridge import batch as telemetry_batch
+from fleet.bridge import keys
 from webapp.redis_server import ensure_redis
 
 TICK_S = 0.01
@@ -73,15 +76,17 @@ def publisher(
         if now - start >= duration_s:
             break
         pipe = client.pipeline(transaction=False)
-        batch = 0
+        messages = []
         for index, drone_id in enumerate(ids):
             if due[index] <= now:
-                pipe.publish(f"fd:telem:{drone_id}", telemetry(drone_id, time.time_ns() // 1000))
+                raw = telemetry(drone_id, time.time_ns() // 1000)
+                pipe.publish(keys.telem_channel(drone_id), raw)
+                messages.append((drone_id, raw))
                 due[index] += period
-                batch += 1
-        if batch:
+        if messages:
+            pipe.publish(keys.TELEMETRY_BATCH, telemetry_batch.encode(messages))
             pipe.execute()
-            published += batch
+            published += len(messages)
         time.sleep(max(0.0, TICK_S - (time.monotonic() - now)))
     counter.value = published
 

@@ -8,6 +8,8 @@ COMMANDS = f"{PREFIX}commands"
 #: Mission assignment requests (assign/release), answered on the request's ``reply`` list.
 REQUESTS = f"{PREFIX}requests"
 EVENTS = f"{PREFIX}events"
+#: Every telemetry message of one Redis pipeline, for the web processes (fleet/bridge/batch.py).
+TELEMETRY_BATCH = f"{PREFIX}telem-batch"
 COUNTERS = f"{PREFIX}bridge:counters"
 ALIVE = f"{PREFIX}bridge:alive"
 

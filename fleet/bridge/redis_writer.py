@@ -17,6 +17,7 @@ from typing import Any
 
 import redis
 
+from fleet.bridge import batch as telemetry_batch
 from fleet.bridge import keys
 from fleet.bridge.counters import Counters, RateLimitedLog
 
@@ -93,6 +94,7 @@ class RedisWriter:
             return
         pipe = self._redis.pipeline(transaction=False)
         latest: dict[str, tuple[str, int]] = {}
+        batched: list[tuple[str, str]] = []
         telemetry = 0
         for op in batch:
             if op[0] == "telem":
@@ -107,6 +109,7 @@ class RedisWriter:
             kind = op[0]
             if kind == "telem":
                 pipe.publish(keys.telem_channel(op[1]), op[2])
+                batched.append((op[1], op[2]))
             elif kind == "record":
                 if op[1] not in self._known:
                     pipe.sadd(keys.DRONES, op[1])
@@ -121,6 +124,8 @@ class RedisWriter:
             elif kind == "reply":
                 pipe.lpush(op[1], op[2])
                 pipe.expire(op[1], 60)
+        if batched:
+            pipe.publish(keys.TELEMETRY_BATCH, telemetry_batch.encode(batched))
         if self._execute(pipe, len(batch)):
             self._known.update(latest)
             self._known.update(op[1] for op in batch if op[0] == "record")

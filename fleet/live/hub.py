@@ -3,7 +3,8 @@ of that process (no Django here: asyncio and redis.asyncio only).
 
 Why not the channel layer: a ``group_send`` per telemetry message costs ~460 us and saturates near
 150 drones at 5 Hz (docs: ``shared/notes/performance.md``). Here each web process subscribes once
-to ``fd:telem:*`` and ``fd:events`` (docs/ground-contract.md) and hands every message to each
+to ``fd:telem-batch`` (all telemetry of one bridge pipeline in one message: fleet/bridge/batch.py)
+and ``fd:events`` (docs/ground-contract.md) and hands every message to each
 client's :class:`~fleet.live.coalesce.ClientStream`, which never blocks. Each client has its own
 sender task, so a client whose socket is slow only delays itself.
 
@@ -25,14 +26,13 @@ from redis.exceptions import ConnectionError as RedisConnectionError
 from redis.exceptions import RedisError
 from redis.exceptions import TimeoutError as RedisTimeoutError
 
+from fleet.bridge import batch as telemetry_batch
 from fleet.bridge import keys
 from fleet.live.coalesce import ClientStream, LiveLimits
 from fleet.runtime import calm_gc
 
 log = logging.getLogger("fleet.live")
 
-TELEMETRY_PATTERN = keys.telem_channel("*")
-_TELEM_PREFIX_LEN = len(keys.telem_channel(""))
 SUBSCRIBE_TIMEOUT_S = 5.0
 RETRY_S = 1.0
 #: Messages handled between two yields to the event loop (~60 us each: a few ms of other work waits).
@@ -173,8 +173,7 @@ class Hub:
         while True:
             pubsub = self._redis.pubsub(ignore_subscribe_messages=True)
             try:
-                await pubsub.psubscribe(TELEMETRY_PATTERN)
-                await pubsub.subscribe(keys.EVENTS)
+                await pubsub.subscribe(keys.TELEMETRY_BATCH, keys.EVENTS)
                 if not self._up and self._subscribed.is_set():
                     await self._announce_up()
                 self._up = True
@@ -202,13 +201,13 @@ class Hub:
                 # of thousands of messages (the bridge catching up) would hold back every flush
                 # timer and sender of this loop until the burst is parsed.
                 await asyncio.sleep(0)
-            kind = message["type"]
-            if kind == "pmessage":
-                drone_id = message["channel"][_TELEM_PREFIX_LEN:]
-                raw = message["data"]
-                for client in self.clients:
-                    client.telemetry(drone_id, raw)
-            elif kind == "message":
+            if message["type"] != "message":
+                continue
+            if message["channel"] == keys.TELEMETRY_BATCH:
+                for drone_id, raw in telemetry_batch.decode(message["data"]):
+                    for client in self.clients:
+                        client.telemetry(drone_id, raw)
+            else:
                 raw = message["data"]
                 for client in list(self.clients):
                     client.event(raw)

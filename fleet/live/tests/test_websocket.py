@@ -1,5 +1,5 @@
 """``/ws/fleet`` end to end in one process: the real ASGI application, a real Redis, and messages
-published on ``fd:telem:<id>`` and ``fd:events`` exactly as the bridge's Redis writer does."""
+published on ``fd:telem-batch`` and ``fd:events`` exactly as the bridge's Redis writer does."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from django.test import Client
 from rest_framework.authtoken.models import Token
 
 from accounts.roles import Role, grant_role
-from fleet.bridge import keys
+from fleet.bridge import batch, keys
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.drone import DroneState
 from fleet.domain.events import LogLine, StateChanged, event_to_dict
@@ -202,7 +202,7 @@ def test_a_viewer_gets_a_snapshot_then_telemetry_and_events(live_redis: str, use
         assert snapshot["drones"][drone]["record"]["state"] == "ready"
         assert snapshot["drones"][drone]["telemetry"]["seq"] == 0
         pub = aioredis.Redis.from_url(live_redis)
-        await pub.publish(keys.telem_channel(drone), telemetry(drone, 1))
+        await pub.publish(keys.TELEMETRY_BATCH, batch.encode([(drone, telemetry(drone, 1))]))
         await pub.publish(keys.EVENTS, state_event(drone, 123))
         frames = await frames_until(comm, lambda f: len(f) >= 2)
         kinds = {f["type"]: f for f in frames}
@@ -239,7 +239,7 @@ def test_telemetry_is_coalesced_to_the_configured_rate(
         while time.monotonic() - started < duration_s:  # ~100 Hz per drone, 25x the limit
             for drone in drones:
                 published += 1
-                await pub.publish(keys.telem_channel(drone), telemetry(drone, published))
+                await pub.publish(keys.TELEMETRY_BATCH, batch.encode([(drone, telemetry(drone, published))]))
             await asyncio.sleep(0.01)
         elapsed = time.monotonic() - started
         await pub.publish(keys.EVENTS, log_event(drones[0], -1))  # marks the end
@@ -270,7 +270,7 @@ def test_events_are_delivered_in_order_and_never_dropped(live_redis: str, user_w
         pipe = pub.pipeline(transaction=False)
         for index in range(count):  # as the bridge's writer does: one pipeline, telemetry mixed in
             pipe.publish(keys.EVENTS, log_event(drone, index))
-            pipe.publish(keys.telem_channel(drone), telemetry(drone, index))
+            pipe.publish(keys.TELEMETRY_BATCH, batch.encode([(drone, telemetry(drone, index))]))
         await pipe.execute()
         frames = await frames_until(comm, lambda f: sum(x["type"] == "event" for x in f) >= count, 30)
         texts = [f["event"]["text"] for f in frames if f["type"] == "event"]
@@ -299,7 +299,7 @@ def test_a_slow_client_does_not_hold_up_others_and_is_told_what_it_lost(
         await fast.receive_from(timeout=5)
         pub = aioredis.Redis.from_url(live_redis)
         for index in range(rounds):
-            await pub.publish(keys.telem_channel(drone), telemetry(drone, index))
+            await pub.publish(keys.TELEMETRY_BATCH, batch.encode([(drone, telemetry(drone, index))]))
             await asyncio.sleep(0.03)  # slower than the 50 Hz limit: each one is a frame
         await pub.publish(keys.EVENTS, log_event(drone, 0))
         fast_frames = await frames_until(fast, lambda f: bool(f) and f[-1]["type"] == "event")
