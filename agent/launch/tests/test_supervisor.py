@@ -13,6 +13,11 @@ import pytest
 from agent.launch.supervisor import Child, Supervisor
 
 SLEEPER = "import time\nprint('ready', flush=True)\nwhile True: time.sleep(0.1)"
+#: Like an agent: says something, then runs until Ctrl-C and exits cleanly on it.
+POLITE = (
+    "import signal, sys, time\nsignal.signal(signal.SIGINT, lambda *_: sys.exit(0))\n"
+    "print('hello from the agent', flush=True)\nwhile True: time.sleep(0.1)"
+)
 STUBBORN = (
     "import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
     "print('ready', flush=True)\nwhile True: time.sleep(0.1)"
@@ -34,7 +39,8 @@ def _wait_for(out: io.StringIO, text: str, timeout: float = 10.0) -> None:
 def test_it_forwards_each_childs_output_prefixed_by_its_name() -> None:
     out = io.StringIO()
     supervisor = Supervisor(out=out, grace_s=5)
-    supervisor.start(_child("drone01", "print('hello from the agent')"))
+    # Running until stopped: a child that exits by itself races the SIGINT of stop_all.
+    supervisor.start(_child("drone01", POLITE))
     supervisor.start(_child("sim", SLEEPER))
     _wait_for(out, "hello from the agent")
     statuses = supervisor.stop_all()
