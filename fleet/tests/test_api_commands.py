@@ -253,3 +253,11 @@ def test_a_user_cannot_pose_as_the_mission_holding_the_drone(operator: APIClient
     response = _post(operator, {**ARM, "missionId": "mission-7"})
     assert response.status_code == 400  # not a protocol field: the source comes from the login
     assert "missionId" in response.json()["errors"]
+
+
+def test_the_throttle_keeps_one_cache_connection_for_the_process(settings: Any) -> None:
+    first, second = CommandRateThrottle(), CommandRateThrottle()
+    assert first.cache is second.cache  # not one per request, as Django's per-context caches are
+    locmem = "django.core.cache.backends.locmem.LocMemCache"
+    settings.CACHES = {"default": {"BACKEND": locmem, "LOCATION": "another"}}
+    assert CommandRateThrottle().cache is not first.cache  # a new backend is picked up
