@@ -19,6 +19,8 @@ import socket
 from collections.abc import Callable
 from typing import Any
 
+from agent.sim.transport import listen_tcp
+
 Request = dict[str, Any]
 Responder = Callable[[Request], dict[str, Any]]
 MAX_LINE = 65536
@@ -28,15 +30,7 @@ class ControlServer:
     def __init__(self, sel: selectors.BaseSelector, bind: str, port: int, respond: Responder):
         self.sel = sel
         self.respond = respond
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            self.sock.bind((bind, port))
-        except OSError as exc:
-            self.sock.close()
-            raise OSError(exc.errno, f"cannot listen on control port {bind}:{port}: {exc.strerror}") from None
-        self.sock.listen(8)
-        self.sock.setblocking(False)
+        self.sock = listen_tcp(bind, port, "control port")
         self.port = self.sock.getsockname()[1]
         self.clients: dict[socket.socket, bytearray] = {}
         sel.register(self.sock, selectors.EVENT_READ, self._accept)

@@ -136,20 +136,26 @@ class TcpClient:
             self.sock.close()
 
 
+def listen_tcp(bind: str, port: int, what: str) -> socket.socket:
+    """A non-blocking listening socket; a port already taken raises OSError naming ``what``."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((bind, port))
+    except OSError as exc:
+        sock.close()
+        raise OSError(exc.errno, f"cannot listen on {what} {bind}:{port}: {exc.strerror}") from None
+    sock.listen(8)
+    sock.setblocking(False)
+    return sock
+
+
 class TcpServer:
     """Accepts any number of clients; each is a link of the vehicle (SITL serves several GCSs)."""
 
     def __init__(self, sel: selectors.BaseSelector, bind: str, port: int, on_msg: Handler):
         self.sel = sel
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            self.sock.bind((bind, port))
-        except OSError as exc:
-            self.sock.close()
-            raise OSError(exc.errno, f"cannot listen on TCP {bind}:{port}: {exc.strerror}") from None
-        self.sock.listen(8)
-        self.sock.setblocking(False)
+        self.sock = listen_tcp(bind, port, "TCP")
         self.port = self.sock.getsockname()[1]
         self.clients: list[TcpClient] = []
         self.on_msg = on_msg

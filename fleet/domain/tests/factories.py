@@ -3,12 +3,14 @@ shared schemas, so a test never feeds the updater something a real bridge would 
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 from agent.protocol import validate, validate_command
 from agent.protocol.schemas import COMMAND_MODES
 from fleet.domain.settings import FleetSettings
 from fleet.domain.updater import StatusUpdater
+from fleet.tests.messages import TELEMETRY
 
 START_MS = 1_611_100_478_263  # 2021-01-19 23:54:38,263 UTC, the first line of seed Example 29
 
@@ -34,20 +36,7 @@ def make_updater(**settings: Any) -> tuple[StatusUpdater, Clock]:
 
 def telemetry(clock: Clock, drone_id: str = "drone01", **overrides: Any) -> dict[str, Any]:
     """Seed Example 19, landed and healthy, stamped with the clock's time."""
-    msg: dict[str, Any] = {
-        "droneId": drone_id,
-        "timestamp": clock.now,
-        "armed": False,
-        "battery": {"remaining_percent": 0.98, "voltage": 12.15},
-        "flight_mode": "hold",
-        "gpsInfo": {"fixType": "fix_3d", "satellites": 10},
-        "heading": -0.29,
-        "healthFail": [],
-        "home": {"lat": 40.63349, "lon": -8.6608147, "alt": 8.196},
-        "landed_state": "on_ground",
-        "position": {"lat": 40.6334901, "lon": -8.660815, "alt": 8.2, "relative_alt": 0.0},
-        "speed": 0.0,
-    }
+    msg: dict[str, Any] = {**copy.deepcopy(TELEMETRY), "droneId": drone_id, "timestamp": clock.now}
     battery = overrides.pop("battery", None)
     if battery is not None:
         msg["battery"] = {"remaining_percent": battery, "voltage": 12.0}
