@@ -136,7 +136,11 @@ if env_str("REDIS_URL", ""):
 # second per drone, batches at least FLEETDECK_WS_MIN_GAP_MS apart, at most FLEETDECK_WS_MAX_BACKLOG
 # telemetry frames waiting (then the oldest is dropped and counted) and FLEETDECK_WS_MAX_EVENTS
 # events waiting (then the client is disconnected with 4008: events are never dropped).
-FLEETDECK_WS_MAX_RATE_HZ = env_float("FLEETDECK_WS_MAX_RATE_HZ", 5.0, minimum=0.1, maximum=100.0)
+# The rate's default stays above the telemetry rates drones usually send (agent default 1 Hz, the
+# benchmarks' 5 Hz): a limit equal to a drone's own rate turns every late delivery into lasting
+# delay for that drone, since its bucket never refills faster than the drone spends it
+# (bench/bench_ground.py, 1000 drones at 5 Hz: p50 130 ms with a 5 Hz limit, 18 ms with 10 Hz).
+FLEETDECK_WS_MAX_RATE_HZ = env_float("FLEETDECK_WS_MAX_RATE_HZ", 10.0, minimum=0.1, maximum=100.0)
 FLEETDECK_WS_MIN_GAP_MS = env_float("FLEETDECK_WS_MIN_GAP_MS", 20.0, minimum=0.0, maximum=10_000.0)
 FLEETDECK_WS_MAX_BACKLOG = env_int("FLEETDECK_WS_MAX_BACKLOG", 50, minimum=1)
 FLEETDECK_WS_MAX_EVENTS = env_int("FLEETDECK_WS_MAX_EVENTS", 10_000, minimum=1)

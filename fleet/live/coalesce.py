@@ -97,8 +97,8 @@ class ClientStream:
     """The coalescing buffer and outbox of one client; the caller supplies the clock's readings.
 
     The hub calls :meth:`offer_telemetry` / :meth:`offer_event` for every message (never blocking),
-    then :meth:`flush` when :meth:`next_flush_at` says so; the client's sender pops frames with
-    :meth:`pop_frame`.
+    then :meth:`flush` when the time :meth:`offer_telemetry` or :meth:`next_flush_at` gave comes,
+    whichever is earlier; the client's sender pops frames with :meth:`pop_frame`.
     """
 
     def __init__(self, limits: LiveLimits, now: float = 0.0):
@@ -120,10 +120,17 @@ class ClientStream:
 
     # -- input -------------------------------------------------------------------------------
 
-    def offer_telemetry(self, drone_id: str, raw: str) -> None:
+    def offer_telemetry(self, drone_id: str, raw: str) -> float:
+        """Keep ``raw`` as the drone's pending message; returns when a flush can send it.
+
+        The caller must flush by then even if an earlier :meth:`next_flush_at` said later: that
+        answer may have been the time a rate-limited drone gets its token back, and a message of
+        a drone that has a token must not wait for it (up to a whole period at 5 Hz).
+        """
         if drone_id in self._pending:
             self.coalesced_total += 1
         self._pending[drone_id] = raw
+        return max(self._ready_at(drone_id), self._last_flush + self.limits.min_gap_s)
 
     def offer_event(self, raw_event: str) -> None:
         if self._event_frames >= self.limits.max_events:

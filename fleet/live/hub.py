@@ -60,9 +60,14 @@ class LiveClient:
 
     # Called by the hub's reader, in the event loop; nothing here awaits.
     def telemetry(self, drone_id: str, raw: str) -> None:
-        self.stream.offer_telemetry(drone_id, raw)
-        if self._flush_handle is None:
-            self._schedule()
+        due = self.stream.offer_telemetry(drone_id, raw)
+        handle = self._flush_handle
+        if handle is None or due < handle.when():
+            # Earlier than the timer (set for a rate-limited drone, say): move it forward.
+            if handle is not None:
+                handle.cancel()
+            if not self._closed:
+                self._flush_handle = self.hub.loop.call_at(due, self._flush)
 
     def event(self, raw: str) -> None:
         self.stream.offer_event(raw)

@@ -147,3 +147,17 @@ def test_it_refuses_nonsensical_limits_by_name() -> None:
         LiveLimits(max_rate_hz=0)
     with pytest.raises(ValueError, match="max_backlog"):
         LiveLimits(max_backlog=0)
+
+
+def test_offering_a_message_says_when_it_can_go_out() -> None:
+    """A rate-limited drone's message waits for its token; a drone with a token only waits for the
+    minimum gap, whatever the other pending drones wait for."""
+    stream = ClientStream(LiveLimits(max_rate_hz=2, min_gap_s=0.01), now=0.0)
+    for seq, now in enumerate((0.0, 0.01)):  # the burst of two goes out; the bucket is empty
+        stream.offer_telemetry("slow", telem("slow", seq))
+        assert stream.flush(now)
+    assert stream.offer_telemetry("slow", telem("slow", 2)) == pytest.approx(0.5)
+    assert stream.next_flush_at() == pytest.approx(0.5)
+    assert stream.offer_telemetry("fresh", telem("fresh", 3)) == pytest.approx(0.02)
+    assert stream.flush(0.02)
+    assert list(drain(stream)[-1]["drones"]) == ["fresh"]
