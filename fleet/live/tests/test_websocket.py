@@ -236,21 +236,25 @@ def test_telemetry_is_coalesced_to_the_configured_rate(
         pub = aioredis.Redis.from_url(live_redis)
         started = time.monotonic()
         published = 0
+        last_seq: dict[str, int] = {}
         while time.monotonic() - started < duration_s:  # ~100 Hz per drone, 25x the limit
             for drone in drones:
                 published += 1
+                last_seq[drone] = published
                 await pub.publish(keys.TELEMETRY_BATCH, batch.encode([(drone, telemetry(drone, published))]))
             await asyncio.sleep(0.01)
+
+        def sent(frames: list[dict], drone: str) -> list[int]:
+            return [
+                f["drones"][drone]["seq"] for f in frames if f["type"] == "telemetry" and drone in f["drones"]
+            ]
+
+        # Coalescing never loses the newest message: each drone's last one arrives (within a period).
+        frames = await frames_until(comm, lambda f: all(last_seq[d] in sent(f, d) for d in drones))
         elapsed = time.monotonic() - started
-        await pub.publish(keys.EVENTS, log_event(drones[0], -1))  # marks the end
-        frames = await frames_until(comm, lambda f: bool(f) and f[-1]["type"] == "event")
-        per_drone = {
-            d: sum(1 for f in frames if f["type"] == "telemetry" and d in f["drones"]) for d in drones
-        }
-        allowed = 4.0 * (elapsed + 1.0) + 2  # rate x (time + the tail's delivery), plus the burst
-        assert all(1 <= count <= allowed for count in per_drone.values()), (per_drone, allowed, published)
-        last = [f for f in frames if f["type"] == "telemetry" and drones[0] in f["drones"]][-1]
-        assert last["drones"][drones[0]]["seq"] >= published - 2 * len(drones) * 4  # a recent one
+        allowed = 4.0 * elapsed + 2  # the rate over the whole time, plus the burst
+        per_drone = {d: len(sent(frames, d)) for d in drones}
+        assert all(3 <= count <= allowed for count in per_drone.values()), (per_drone, allowed, published)
         await pub.aclose()
         await comm.disconnect()
 
