@@ -18,7 +18,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from agent.protocol import codec
-from fleet.bridge import intake, keys
+from fleet.bridge import cdr, intake, keys
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.db_writer import DbWriter, ms_to_datetime
 from fleet.bridge.hooks import HookRunner
@@ -93,15 +93,15 @@ class Ingest:
 
     # -- producers (any thread; never block) -----------------------------------------------------
 
-    def submit_message(self, kind: str, raw: str) -> None:
-        """A ROS 2 payload of ``kind``; stamped with the ground's receive time here."""
+    def submit_message(self, kind: str, payload: bytes) -> None:
+        """A serialized ROS 2 ``String`` of ``kind``; stamped with the ground's receive time here."""
         received_ms = time.time_ns() // 1_000_000
         self._counters.incr(f"received.{kind}")
         if self._queue.qsize() >= self._max_backlog:
             self._counters.incr(f"dropped.{kind}.backlog")
             self._drops.log(logging.ERROR, "backlog", f"ingest backlog of {self._max_backlog} full: dropping")
             return
-        self._queue.put((kind, raw, received_ms))
+        self._queue.put((kind, payload, received_ms))
 
     def submit_command(self, payload: Any) -> None:
         self._queue.put(("command", payload))
@@ -150,9 +150,11 @@ class Ingest:
             logging.WARNING, f"{kind}.{reason}", f"{who}dropped {kind} message ({reason}): {detail}"
         )
 
-    def _decode(self, kind: str, raw: str) -> dict[str, Any] | None:
+    def _decode(self, kind: str, payload: bytes) -> tuple[str, dict[str, Any]] | None:
+        """The text and the validated message of a payload, or None when it is dropped."""
         try:
-            return intake.decode(kind, raw)
+            raw = cdr.string_of(payload)
+            return raw, intake.decode(kind, raw)
         except intake.Dropped as exc:
             self._drop(kind, exc.reason, exc.detail[:300], exc.drone_id)
             return None
@@ -166,10 +168,11 @@ class Ingest:
             self._drop(kind, exc.code, exc.detail, msg.get("droneId"))
             return None
 
-    def _on_telemetry(self, raw: str, received_ms: int) -> None:
-        msg = self._decode("telemetry", raw)
-        if msg is None:
+    def _on_telemetry(self, payload: bytes, received_ms: int) -> None:
+        decoded = self._decode("telemetry", payload)
+        if decoded is None:
             return
+        raw, msg = decoded
         events = self._apply("telemetry", msg, self.updater.apply_telemetry)
         if events is None:
             return
@@ -181,10 +184,11 @@ class Ingest:
             self._db.put_sample(drone_id, msg["timestamp"], mission, msg)
         self._after((drone_id,), events, ("drone", drone_id, None))
 
-    def _on_status(self, raw: str, received_ms: int) -> None:
-        msg = self._decode("status", raw)
-        if msg is None:
+    def _on_status(self, payload: bytes, received_ms: int) -> None:
+        decoded = self._decode("status", payload)
+        if decoded is None:
             return
+        msg = decoded[1]
         events = self._apply("status", msg, self.updater.apply_status)
         if events is None:
             return
@@ -193,10 +197,11 @@ class Ingest:
         self._written.pop(drone_id, None)
         self._after((drone_id,), events, ("drone", drone_id, None), status=msg)
 
-    def _on_sensor(self, raw: str, received_ms: int) -> None:
-        msg = self._decode("sensor", raw)
-        if msg is None:
+    def _on_sensor(self, payload: bytes, received_ms: int) -> None:
+        decoded = self._decode("sensor", payload)
+        if decoded is None:
             return
+        msg = decoded[1]
         events = self._apply("sensor", msg, self.updater.apply_sensor)
         if events is None:
             return

@@ -1,7 +1,8 @@
 """The bridge's ROS 2 node: three subscriptions that only queue, two publishers.
 
-The callbacks run on the EventsExecutor thread and do nothing but hand the payload to the ingest
-queue, so the DDS history (``KEEP_LAST`` with a depth of one second of the target rate) never fills
+The callbacks run on the EventsExecutor thread and do nothing but hand the serialized payload
+(``raw=True``: no ``String`` object is built; fleet/bridge/cdr.py reads it) to the ingest queue,
+so the DDS history (``KEEP_LAST`` with a depth of one second of the target rate) never fills
 behind slow work. Messages DDS loses anyway are reported by the ``message_lost`` event and counted.
 """
 
@@ -57,6 +58,7 @@ class BridgeNode(Node):
                 self._callback(ingest, kind),
                 _qos(depth),
                 event_callbacks=SubscriptionEventCallbacks(message_lost=self._lost_callback(kind)),
+                raw=True,
             )
         self._source = f"{settings.node_name}:{os.getpid()}"
 
@@ -64,8 +66,8 @@ class BridgeNode(Node):
     def _callback(ingest: Ingest, kind: str) -> Any:
         submit = ingest.submit_message
 
-        def on_message(msg: String) -> None:
-            submit(kind, msg.data)
+        def on_message(payload: bytes) -> None:
+            submit(kind, payload)
 
         return on_message
 

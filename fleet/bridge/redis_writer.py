@@ -5,6 +5,12 @@ Batching adapts to the load: an idle bridge writes each operation as it comes (l
 under load the queue fills while a pipeline executes and the next batch is larger. Within a batch
 only the newest telemetry of each drone is SET (every message is still PUBLISHed), and the SETs
 go first so that a subscriber reading the key after a message sees at least that message.
+
+A batch's telemetry is one ``EVAL`` of :data:`WRITE_TELEMETRY` rather than a SET and a PUBLISH
+per message: redis-py spends ~8 us less CPU per message when it packs one command and parses one
+reply instead of two of each (25 -> 16 us a message in pipelines of 15 messages, this machine), and
+the bridge's CPU is what limits it at 1,000 drones. ``EVAL`` rather than ``EVALSHA``: a Redis that
+restarted has no script to lose, and hashing 300 bytes per pipeline costs Redis nothing measurable.
 """
 
 from __future__ import annotations
@@ -25,6 +31,20 @@ log = logging.getLogger("fleet.bridge.redis")
 
 MAX_BATCH = 2000
 _STOP = ("stop",)
+
+#: KEYS: the telemetry keys of the drones in the batch. ARGV: for each key its value, then the batch
+#: channel and payload, then (channel, message) pairs to PUBLISH in order. Returns the key count.
+WRITE_TELEMETRY = """
+local n = #KEYS
+for i = 1, n do
+  redis.call('SET', KEYS[i], ARGV[i])
+end
+for i = n + 3, #ARGV, 2 do
+  redis.call('PUBLISH', ARGV[i], ARGV[i + 1])
+end
+redis.call('PUBLISH', ARGV[n + 1], ARGV[n + 2])
+return n
+"""
 
 
 class RedisWriter:
@@ -93,24 +113,15 @@ class RedisWriter:
         if not batch:
             return
         pipe = self._redis.pipeline(transaction=False)
-        latest: dict[str, tuple[str, int]] = {}
-        batched: list[tuple[str, str]] = []
-        telemetry = 0
-        for op in batch:
-            if op[0] == "telem":
-                latest[op[1]] = (op[2], op[3])
-                telemetry += 1
-        for drone_id, (raw, received_ms) in latest.items():
-            if drone_id not in self._known:
-                pipe.sadd(keys.DRONES, drone_id)
-            body = raw.rstrip()
-            pipe.set(keys.telem(drone_id), f'{body[:-1]},"receivedMs":{received_ms}}}')
+        telemetry = [op for op in batch if op[0] == "telem"]
+        latest = {op[1]: op for op in telemetry}
+        #: Position of the telemetry EVAL in the pipeline and the messages it carries.
+        weights: dict[int, int] = {}
+        if telemetry:
+            weights[self._telemetry(pipe, telemetry, latest)] = len(telemetry)
         for op in batch:
             kind = op[0]
-            if kind == "telem":
-                pipe.publish(keys.telem_channel(op[1]), op[2])
-                batched.append((op[1], op[2]))
-            elif kind == "record":
+            if kind == "record":
                 if op[1] not in self._known:
                     pipe.sadd(keys.DRONES, op[1])
                 pipe.set(keys.record(op[1]), op[2])
@@ -124,17 +135,47 @@ class RedisWriter:
             elif kind == "reply":
                 pipe.lpush(op[1], op[2])
                 pipe.expire(op[1], 60)
-        if batched:
-            pipe.publish(keys.TELEMETRY_BATCH, telemetry_batch.encode(batched))
-        if self._execute(pipe, len(batch)):
-            self._known.update(latest)
-            self._known.update(op[1] for op in batch if op[0] == "record")
-            if telemetry:
-                self._counters.incr("written.telemetry", telemetry)
+        results = self._execute(pipe, len(batch))
+        if results is None:
+            return
+        self._known.update(latest)
+        self._known.update(op[1] for op in batch if op[0] == "record")
+        failed = [(index, r) for index, r in enumerate(results) if isinstance(r, Exception)]
+        if failed:
+            lost = sum(weights.get(index, 1) for index, _ in failed)
+            self._counters.incr("dropped.redis_error", lost)
+            self._errors.log(logging.ERROR, "error", f"{lost} Redis writes failed: {failed[0][1]}")
+        if telemetry and not any(index in weights for index, _ in failed):
+            self._counters.incr("written.telemetry", len(telemetry))
 
-    def _execute(self, pipe: redis.client.Pipeline, size: int) -> bool:
+    def _telemetry(
+        self,
+        pipe: redis.client.Pipeline,
+        telemetry: list[tuple[Any, ...]],
+        latest: dict[str, tuple[Any, ...]],
+    ) -> int:
+        """The batch's telemetry: new drones added to the fleet set, then one :data:`WRITE_TELEMETRY`
+        (its index in the pipeline is returned)."""
+        new = [drone_id for drone_id in latest if drone_id not in self._known]
+        if new:
+            pipe.sadd(keys.DRONES, *new)
+        names = [keys.telem(drone_id) for drone_id in latest]
+        args: list[str] = []
+        for _, _, raw, received_ms in latest.values():
+            body = raw.rstrip()
+            args.append(f'{body[:-1]},"receivedMs":{received_ms}}}')
+        args.append(keys.TELEMETRY_BATCH)
+        args.append(telemetry_batch.encode((op[1], op[2]) for op in telemetry))
+        for _, drone_id, raw, _ in telemetry:
+            args.append(keys.telem_channel(drone_id))
+            args.append(raw)
+        pipe.eval(WRITE_TELEMETRY, len(names), *names, *args)
+        return len(pipe.command_stack) - 1
+
+    def _execute(self, pipe: redis.client.Pipeline, size: int) -> list[Any] | None:
         """Run the pipeline, retrying while Redis is unreachable (the bridge keeps ingesting
-        meanwhile); after the bridge is told to stop, give up after a few tries and count the loss."""
+        meanwhile); after the bridge is told to stop, give up after a few tries and count the loss
+        (None). The results hold an exception for each command Redis refused."""
         attempts = 0
         while True:
             try:
@@ -144,13 +185,7 @@ class RedisWriter:
                 self._errors.log(logging.ERROR, "down", f"Redis unreachable, retrying: {exc}")
                 if attempts >= (10 if self._stopping else 120):
                     self._counters.incr("dropped.redis_unavailable", size)
-                    return False
+                    return None
                 time.sleep(0.5)
                 continue
-            failures = [r for r in results if isinstance(r, Exception)]
-            if failures:
-                self._counters.incr("dropped.redis_error", len(failures))
-                self._errors.log(
-                    logging.ERROR, "error", f"{len(failures)} Redis writes failed: {failures[0]}"
-                )
-            return True
+            return results

@@ -127,7 +127,12 @@ class DroneNode:
             "bridge subscriptions",
         )
 
-    def publish(self, kind: str, message: dict[str, Any] | str) -> None:
+    def publish(self, kind: str, message: dict[str, Any] | str | bytes) -> None:
+        """A message, its JSON text, or (bytes) an already serialized ``String`` as a foreign
+        publisher could send it: rclpy publishes bytes as they are."""
+        if isinstance(message, bytes):
+            self._pubs[kind].publish(message)
+            return
         data = message if isinstance(message, str) else json.dumps(message)
         self._pubs[kind].publish(self._String(data=data))
 

@@ -109,6 +109,8 @@ def test_it_drops_malformed_messages_counts_them_and_stays_alive(
     for _ in range(3):
         for raw in bad.values():
             drone_node.publish("telem", raw)
+    not_utf8 = b"\x00\x01\x00\x00" + (6).to_bytes(4, "little") + b'{"\xff"}\x00'
+    drone_node.publish("telem", not_utf8)  # as a foreign publisher could: the bytes as they are
     drone_node.publish("status", '{"droneId": "bad01", "timestamp": 1}')  # neither command nor component
     drone_node.publish("sensors", "null")
     drone_node.publish("telem", messages.telemetry("good01"))
@@ -121,6 +123,7 @@ def test_it_drops_malformed_messages_counts_them_and_stays_alive(
         return delta if all(delta.get(k, 0) >= 3 for k in wanted) else None
 
     delta = wait_for(counted, 10, "every drop counted in fd:bridge:counters")
+    assert delta["dropped.telemetry.encoding"] == 1
     assert delta["dropped.status.schema"] == 1
     assert delta["dropped.sensor.not_object"] == 1
     assert record(rdb, "bad01") is None, "a dropped message must not register its drone"

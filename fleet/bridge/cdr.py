@@ -1,0 +1,38 @@
+"""The text of a serialized ``std_msgs/String``, as the bridge's subscriptions receive it.
+
+The bridge subscribes with ``raw=True``: rclpy then hands over the CDR bytes instead of building a
+``String`` object per message, which costs ~7 us less CPU per message (31.7 -> 24.5 us in a bare
+EventsExecutor subscriber at 5,000 msg/s on this machine; the bridge's CPU is what limits it at
+1,000 drones). The layout is fixed by the DDS-XTypes CDR encoding: a 4-byte encapsulation header
+(``00 01`` little-endian, ``00 00`` big-endian, then two option bytes), the string's length as a
+uint32 counting its terminating NUL, the bytes, the NUL.
+
+Decoding here is stricter than rclpy's (which replaces bytes that are not UTF-8 with U+FFFD and
+lets such a message through): a payload that is not UTF-8 is dropped with its own reason, and a
+payload over the size limit is dropped before it is decoded at all.
+"""
+
+from __future__ import annotations
+
+from agent.protocol import schemas
+from fleet.bridge.intake import Dropped
+
+_HEADER = 4
+_ORDER = {b"\x00\x01": "little", b"\x00\x00": "big"}
+
+
+def string_of(payload: bytes) -> str:
+    """The ``data`` of a CDR-serialized ``std_msgs/String``, or :class:`Dropped`."""
+    order = _ORDER.get(payload[:2])
+    if order is None or len(payload) < _HEADER + 4:
+        raise Dropped("malformed_cdr", f"not a serialized std_msgs/String: {payload[:16]!r}")
+    size = int.from_bytes(payload[_HEADER : _HEADER + 4], order)
+    start = _HEADER + 4
+    if size < 1 or start + size > len(payload) or payload[start + size - 1] != 0:
+        raise Dropped("malformed_cdr", f"string length {size} does not fit a {len(payload)}-byte payload")
+    if size - 1 > schemas.MAX_MESSAGE_BYTES:
+        raise Dropped("oversized", f"{size - 1} bytes exceeds the {schemas.MAX_MESSAGE_BYTES}-byte limit")
+    try:
+        return payload[start : start + size - 1].decode()
+    except UnicodeDecodeError as exc:
+        raise Dropped("encoding", f"not UTF-8: {exc}") from None

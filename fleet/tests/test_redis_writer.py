@@ -1,0 +1,95 @@
+"""The bridge's Redis writer against a real Redis: what one pipeline leaves in Redis and on its
+channels, and how a refused write is counted."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterator
+
+import pytest
+import redis
+
+from fleet.bridge import batch as telemetry_batch
+from fleet.bridge import keys
+from fleet.bridge.counters import Counters
+from fleet.bridge.redis_writer import RedisWriter
+
+
+@pytest.fixture
+def clean(rdb: redis.Redis) -> Iterator[redis.Redis]:
+    rdb.flushdb()
+    yield rdb
+    rdb.flushdb()
+
+
+def telemetry(drone_id: str, seq: int) -> str:
+    return json.dumps({"droneId": drone_id, "timestamp": seq, "seq": seq})
+
+
+def messages(pubsub: redis.client.PubSub, count: int, timeout_s: float = 5.0) -> list[tuple[str, str]]:
+    got: list[tuple[str, str]] = []
+    deadline = time.monotonic() + timeout_s
+    while len(got) < count and time.monotonic() < deadline:
+        message = pubsub.get_message(timeout=0.1)
+        if message is not None and message["type"] in ("message", "pmessage"):
+            got.append((message["channel"], message["data"]))
+    return got
+
+
+def test_one_batch_sets_the_newest_telemetry_and_publishes_every_message(clean: redis.Redis) -> None:
+    pubsub = clean.pubsub(ignore_subscribe_messages=True)
+    pubsub.psubscribe("fd:telem:*")
+    pubsub.subscribe(keys.TELEMETRY_BATCH)
+    time.sleep(0.1)
+    counters = Counters()
+    writer = RedisWriter(clean, counters)
+    sent = [("a1", telemetry("a1", 1)), ("b2", telemetry("b2", 2)), ("a1", telemetry("a1", 3))]
+    writer._write([("telem", drone_id, raw, 1000 + i) for i, (drone_id, raw) in enumerate(sent)])
+
+    got = messages(pubsub, 4)
+    per_drone = [(channel, raw) for channel, raw in got if channel != keys.TELEMETRY_BATCH]
+    assert per_drone == [(keys.telem_channel(d), raw) for d, raw in sent]
+    [batch] = [raw for channel, raw in got if channel == keys.TELEMETRY_BATCH]
+    assert list(telemetry_batch.decode(batch)) == sent
+    assert json.loads(clean.get(keys.telem("a1"))) == {**json.loads(sent[2][1]), "receivedMs": 1002}
+    assert json.loads(clean.get(keys.telem("b2"))) == {**json.loads(sent[1][1]), "receivedMs": 1001}
+    assert clean.smembers(keys.DRONES) == {"a1", "b2"}
+    assert counters.totals() == {"written.telemetry": 3}
+    pubsub.close()
+
+
+@pytest.fixture
+def no_eval_client(clean: redis.Redis) -> Iterator[redis.Redis]:
+    """A connection whose Redis user may do everything but run scripts."""
+    user = "fd-test-no-eval"
+    clean.execute_command("ACL", "SETUSER", user, "reset", "on", ">pw", "~*", "&*", "+@all", "-eval")
+    kwargs = clean.connection_pool.connection_kwargs
+    client = redis.Redis(
+        host=kwargs["host"], port=kwargs["port"], db=kwargs.get("db", 0), username=user, password="pw",
+        decode_responses=True,
+    )  # fmt: skip
+    yield client
+    client.close()
+    clean.execute_command("ACL", "DELUSER", user)
+
+
+def test_a_refused_telemetry_write_counts_every_message_it_carried(
+    clean: redis.Redis, no_eval_client: redis.Redis
+) -> None:
+    """Redis refusing the batch's script: its messages are counted as dropped, not as written, and
+    the other writes of the pipeline still happen."""
+    counters = Counters()
+    writer = RedisWriter(no_eval_client, counters)
+    writer._write(
+        [
+            ("telem", "c3", telemetry("c3", 1), 1),
+            ("telem", "c3", telemetry("c3", 2), 2),
+            ("record", "c3", '{"droneId":"c3"}'),
+        ]
+    )
+    totals = counters.totals()
+    assert totals.get("dropped.redis_error") == 2
+    assert "written.telemetry" not in totals
+    assert clean.get(keys.record("c3")) == '{"droneId":"c3"}'
+    assert clean.get(keys.telem("c3")) is None
