@@ -80,8 +80,8 @@ def _client_main(port: int, token: str, clients: int, *, ready: Any, stop: Any, 
 
     class Client(WebSocketClientProtocol):
         def onOpen(self) -> None:
-            self.stat = {"lat": array("q"), "seqs": {}, "frames": 0, "events": 0, "dropped": 0,
-                         "snapshots": 0, "closed": None}  # fmt: skip
+            self.stat = {"lat": array("q"), "sent": array("q"), "seqs": {}, "frames": 0, "events": 0,
+                         "dropped": 0, "snapshots": 0, "closed": None}  # fmt: skip
             stats.append(self.stat)
 
         def onMessage(self, payload: bytes, isBinary: bool) -> None:
@@ -91,9 +91,10 @@ def _client_main(port: int, token: str, clients: int, *, ready: Any, stop: Any, 
             if kind == "telemetry":
                 last_telemetry[0] = time.monotonic()
                 self.stat["frames"] += 1
-                lat, seqs = self.stat["lat"], self.stat["seqs"]
+                lat, sent, seqs = self.stat["lat"], self.stat["sent"], self.stat["seqs"]
                 for drone_id, message in frame["drones"].items():
                     lat.append(now - message["sentNs"])
+                    sent.append(message["sentNs"])
                     seen = seqs.get(drone_id)
                     if seen is None:
                         seen = seqs[drone_id] = set()
@@ -229,6 +230,12 @@ def _published_per_drone(total: int, drones: int) -> list[int]:
     return [total // drones + (1 if i < total % drones else 0) for i in range(drones)]
 
 
+def warm_up_s(args: argparse.Namespace) -> float:
+    """The start of a run left out of the steady-state figures: the generator matching, and the
+    bridge registering every drone (a record, an event and a log line each) at once."""
+    return min(3.0, args.seconds / 4)
+
+
 def ms(values_ns: Any, q: float) -> float:
     return round(percentile(values_ns, q) / 1e6, 2)
 
@@ -308,7 +315,7 @@ def _measure(n: int, setup: Setup, env: dict[str, str], port: int, pids: dict[st
         got.prober.start()
         # CPU over the steady state only: the generator needs ~1-2 s to start and match, then
         # publishes for --seconds (then waits for acks and lingers).
-        time.sleep(min(3.0, args.seconds / 4))
+        time.sleep(warm_up_s(args))
         for meter in got.meters.values():
             meter.start()
         psutil.cpu_percent()
@@ -362,8 +369,10 @@ def summarise(n: int, args: argparse.Namespace, got: Measured) -> dict[str, Any]
     ids = [f"{PREFIX}{i:04d}" for i in range(n)]
     delivered = coalesced = lost = dropped = frames = 0
     latencies: array[int] = array("q")
+    sent_at: array[int] = array("q")
     for stat in per_client:
         latencies.extend(stat["lat"])
+        sent_at.extend(stat["sent"])
         dropped += stat["dropped"]
         frames += stat["frames"]
         for drone_id, count in zip(ids, expected, strict=True):
@@ -401,6 +410,7 @@ def summarise(n: int, args: argparse.Namespace, got: Measured) -> dict[str, Any]
         "p50_ms": ms(latencies, 0.50),
         "p99_ms": ms(latencies, 0.99),
         "max_ms": ms(latencies, 1.0),
+        **_steady(latencies, sent_at, warm_up_s(args)),
         "pub_to_redis_p50_ms": ms(got.probe.latencies, 0.50),
         "pub_to_redis_p99_ms": ms(got.probe.latencies, 0.99),
         "cpu_pct": {name: round(m.percent, 1) for name, m in got.meters.items()},
@@ -414,6 +424,25 @@ def summarise(n: int, args: argparse.Namespace, got: Measured) -> dict[str, Any]
     }
 
 
+def _steady(latencies: array[int], sent_at: array[int], warm_up_s: float) -> dict[str, Any]:
+    """Publish -> websocket of the samples published after the warm-up, and the worst latency of
+    each second of the run (by publish time): where the tail comes from."""
+    if not sent_at:
+        return {"steady_p50_ms": None, "steady_p99_ms": None, "worst_per_s_ms": []}
+    start = min(sent_at)
+    cut = start + int(warm_up_s * 1e9)
+    steady = array("q", (lat for lat, sent in zip(latencies, sent_at, strict=True) if sent >= cut))
+    worst: dict[int, int] = {}
+    for lat, sent in zip(latencies, sent_at, strict=True):
+        second = (sent - start) // 1_000_000_000
+        worst[second] = max(worst.get(second, 0), lat)
+    return {
+        "steady_p50_ms": ms(steady, 0.50) if steady else None,
+        "steady_p99_ms": ms(steady, 0.99) if steady else None,
+        "worst_per_s_ms": [round(worst.get(s, 0) / 1e6) for s in range(max(worst) + 1)],
+    }
+
+
 def _line(row: dict[str, Any]) -> str:
     cpu = row["cpu_pct"]
     return (
@@ -422,6 +451,7 @@ def _line(row: dict[str, Any]) -> str:
         f"ws delivered/coalesced/lost={row['ws_delivered']}/{row['ws_coalesced']}/{row['ws_lost']} "
         f"(of {row['ws_samples_expected']}) dropped={row['ws_dropped_notices']} | "
         f"pub->ws p50/p99/max={row['p50_ms']}/{row['p99_ms']}/{row['max_ms']} ms "
+        f"(after warm-up p50/p99 {row['steady_p50_ms']}/{row['steady_p99_ms']}) "
         f"(pub->Redis p50/p99 {row['pub_to_redis_p50_ms']}/{row['pub_to_redis_p99_ms']}) | "
         f"CPU bridge {cpu['bridge']}% daphne {cpu['daphne']}% clients {cpu['clients']}% "
         f"gen {cpu['load_generator']}% machine {row['machine_cpu_pct']}% of both cores | "
