@@ -300,7 +300,7 @@ def _load_argv(n: int, seconds: float, env: dict[str, str]) -> list[str]:
             "--linger-s", "1.5"]  # fmt: skip
 
 
-def _measure(n: int, setup: Setup, env: dict[str, str], port: int, pids: dict[str, int]) -> Measured:
+def _measure(n: int, setup: Setup, env: dict[str, str], api_port: int, pids: dict[str, int]) -> Measured:
     """Publish, probe and meter while the bridge, daphne and the clients run."""
     args, got = setup.args, Measured()
     got.probe = RedisProbe(setup.redis_url)
@@ -311,7 +311,7 @@ def _measure(n: int, setup: Setup, env: dict[str, str], port: int, pids: dict[st
     try:
         got.meters = {name: CpuMeter(pid) for name, pid in {**pids, "load_generator": gen.pid}.items()}
         started = time.monotonic()
-        got.prober = CommandProber(port, setup.token, started + args.seconds, args.cmd_interval)
+        got.prober = CommandProber(api_port, setup.token, started + args.seconds, args.cmd_interval)
         got.prober.start()
         # CPU over the steady state only: the generator needs ~1-2 s to start and match, then
         # publishes for --seconds (then waits for acks and lingers).
@@ -343,13 +343,19 @@ def run_one(n: int, setup: Setup) -> dict[str, Any]:
     env = {**bridge_env(os.environ, setup.redis_url, setup.database_url), **DEPLOYED}
     bridge = start_bridge(env, setup.work / f"bridge-{n}.log", client)
     port = free_port("tcp")
-    daphne = clients = None
+    daphne = api_daphne = clients = None
     try:
         daphne = start_daphne(env, port, setup.work / f"daphne-{n}.log")
+        pids = {"bridge": bridge.pid, "daphne": daphne.pid}
+        api_port = port
+        if setup.args.api_daphne:
+            api_port = free_port("tcp")
+            api_daphne = start_daphne(env, api_port, setup.work / f"daphne-api-{n}.log")
+            pids["daphne_api"] = api_daphne.pid
         clients = Clients(port, setup.token, setup.args.clients)
         clients.wait_ready()
-        pids = {"bridge": bridge.pid, "daphne": daphne.pid, "clients": clients.proc.pid}
-        got = _measure(n, setup, env, port, pids)
+        pids["clients"] = clients.proc.pid
+        got = _measure(n, setup, env, api_port, pids)
         got.per_client = clients.collect()
         got.probe.stop()
         time.sleep(1.2)  # one counter flush of the bridge
@@ -357,8 +363,9 @@ def run_one(n: int, setup: Setup) -> dict[str, Any]:
     finally:
         if clients is not None:
             clients.close()
-        if daphne is not None:
-            daphne.stop()
+        for web in (daphne, api_daphne):
+            if web is not None:
+                web.stop()
         bridge.stop()
     return summarise(n, setup.args, got)
 
@@ -445,6 +452,7 @@ def _steady(latencies: array[int], sent_at: array[int], warm_up_s: float) -> dic
 
 def _line(row: dict[str, Any]) -> str:
     cpu = row["cpu_pct"]
+    api_cpu = f"daphne_api {cpu['daphne_api']}% " if "daphne_api" in cpu else ""
     return (
         f"N={row['drones']:>4} load={row['load_avg_1m']:<5} published={row['published']} "
         f"bridge rx/wr={row['bridge_received']}/{row['bridge_written']} drops={row['bridge_dropped'] or 0} | "
@@ -453,7 +461,8 @@ def _line(row: dict[str, Any]) -> str:
         f"pub->ws p50/p99/max={row['p50_ms']}/{row['p99_ms']}/{row['max_ms']} ms "
         f"(after warm-up p50/p99 {row['steady_p50_ms']}/{row['steady_p99_ms']}) "
         f"(pub->Redis p50/p99 {row['pub_to_redis_p50_ms']}/{row['pub_to_redis_p99_ms']}) | "
-        f"CPU bridge {cpu['bridge']}% daphne {cpu['daphne']}% clients {cpu['clients']}% "
+        f"CPU bridge {cpu['bridge']}% daphne {cpu['daphne']}% "
+        f"{api_cpu}clients {cpu['clients']}% "
         f"gen {cpu['load_generator']}% machine {row['machine_cpu_pct']}% of both cores | "
         f"{row['commands']} cmds ({row['command_failures']} failed): POST->agent p50/p99="
         f"{row['cmd_post_to_agent_p50_ms']}/{row['cmd_post_to_agent_p99_ms']} ms, status->API "
@@ -467,6 +476,11 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--clients", type=int, default=3)
     parser.add_argument("--cmd-interval", type=float, default=0.1, help="seconds between commands")
+    parser.add_argument(
+        "--api-daphne",
+        action="store_true",
+        help="send the commands to a second daphne, apart from the websockets' (docs/deployment.md)",
+    )
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args()
 

@@ -8,6 +8,7 @@ history to the database, mission-end requests to the mission side's hook.
 
 from __future__ import annotations
 
+import collections
 import json
 import logging
 import queue
@@ -43,6 +44,8 @@ log = logging.getLogger("fleet.bridge.ingest")
 #: (source_kind, source_name, mission_id).
 Origin = tuple[str, str, str | None]
 _STOP = ("stop",)
+#: Put on the main queue after an urgent item, so that an idle ingest thread wakes up for it.
+_WAKE = ("wake",)
 
 
 def source_from_dict(data: Any) -> CommandSource:
@@ -78,6 +81,9 @@ class Ingest:
         self._history_interval = history_interval_ms
         self._max_backlog = max_backlog
         self._queue: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
+        #: Commands and mission requests: handled before the next queued message, so that an
+        #: operator's command never waits behind a backlog of telemetry.
+        self._urgent: collections.deque[tuple[Any, ...]] = collections.deque()
         self._written: dict[str, int] = {}
         self._last_history: dict[str, int] = {}
         self._drops = RateLimitedLog(log)
@@ -104,10 +110,14 @@ class Ingest:
         self._queue.put((kind, payload, received_ms))
 
     def submit_command(self, payload: Any) -> None:
-        self._queue.put(("command", payload))
+        self._submit_urgent(("command", payload))
 
     def submit_request(self, payload: Any) -> None:
-        self._queue.put(("request", payload))
+        self._submit_urgent(("request", payload))
+
+    def _submit_urgent(self, item: tuple[Any, ...]) -> None:
+        self._urgent.append(item)
+        self._queue.put(_WAKE)
 
     def submit_tick(self) -> None:
         self._queue.put(("tick",))
@@ -132,14 +142,23 @@ class Ingest:
             self._written[drone_id] = drone.revision
 
     def _run(self) -> None:
+        urgent = self._urgent
         while (item := self._queue.get()) is not _STOP:
-            try:
-                self._handlers[item[0]](*item[1:])
-            except Exception:  # never let one message end the bridge; count and log it in full
-                self._counters.incr(f"errors.{item[0]}")
-                self._drops.log(
-                    logging.ERROR, f"crash-{item[0]}", f"internal error handling {item[0]}", exc_info=True
-                )
+            while urgent:
+                self._handle(urgent.popleft())
+            if item is not _WAKE:
+                self._handle(item)
+        while urgent:
+            self._handle(urgent.popleft())
+
+    def _handle(self, item: tuple[Any, ...]) -> None:
+        try:
+            self._handlers[item[0]](*item[1:])
+        except Exception:  # never let one message end the bridge; count and log it in full
+            self._counters.incr(f"errors.{item[0]}")
+            self._drops.log(
+                logging.ERROR, f"crash-{item[0]}", f"internal error handling {item[0]}", exc_info=True
+            )
 
     # -- messages from the drones ----------------------------------------------------------------
 
