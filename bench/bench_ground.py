@@ -59,9 +59,11 @@ from common import (
 
 PREFIX = "load"
 #: Run the web server and the bridge as deployed (docs/deployment.md), not as a laptop run: DEBUG off
-#: (no per-query bookkeeping, no debug pages), persistent database connections, quiet logs.
+#: (no per-query bookkeeping, no debug pages), quiet logs, and persistent database connections for
+#: the bridge only (under ASGI each request has a thread of its own: Django says not to).
 DEPLOYED = {"DEBUG": "0", "SECRET_KEY": "bench-only-" + os.urandom(16).hex(), "ALLOWED_HOSTS": "127.0.0.1",
-            "DATABASE_CONN_MAX_AGE": "60", "LOG_LEVEL": "WARNING"}  # fmt: skip
+            "LOG_LEVEL": "WARNING"}  # fmt: skip
+BRIDGE_DEPLOYED = {"DATABASE_CONN_MAX_AGE": "60"}
 CMD_DRONE = f"{PREFIX}0000"
 
 
@@ -341,7 +343,7 @@ def run_one(n: int, setup: Setup) -> dict[str, Any]:
     client = redis.Redis.from_url(setup.redis_url, decode_responses=True)
     _clear(client)
     env = {**bridge_env(os.environ, setup.redis_url, setup.database_url), **DEPLOYED}
-    bridge = start_bridge(env, setup.work / f"bridge-{n}.log", client)
+    bridge = start_bridge({**env, **BRIDGE_DEPLOYED}, setup.work / f"bridge-{n}.log", client)
     port = free_port("tcp")
     daphne = api_daphne = clients = None
     try:
@@ -388,12 +390,14 @@ def summarise(n: int, args: argparse.Namespace, got: Measured) -> dict[str, Any]
             coalesced += max_seq + 1 - seen
             lost += count - (max_seq + 1)
     commands = published.get("commands", {})
-    to_agent, to_api = [], []
+    to_agent, to_api, to_queue, queue_to_agent = [], [], [], []
     for cmd_id, (sent, answered) in prober.sent.items():
         if cmd_id in commands:
-            arrived, status_at = commands[cmd_id]
+            arrived, status_at, queued = commands[cmd_id]
             to_agent.append(arrived - sent)
             to_api.append(answered - status_at)
+            to_queue.append(queued - sent)
+            queue_to_agent.append(arrived - queued)
     clients = len(per_client)
     return {
         "drones": n,
@@ -426,6 +430,11 @@ def summarise(n: int, args: argparse.Namespace, got: Measured) -> dict[str, Any]
         "command_failure_examples": prober.failures[:3],
         "cmd_post_to_agent_p50_ms": ms(to_agent, 0.50),
         "cmd_post_to_agent_p99_ms": ms(to_agent, 0.99),
+        # The two legs of POST -> agent, split where the API queues the command (ms resolution).
+        "cmd_post_to_queued_p50_ms": ms(to_queue, 0.50),
+        "cmd_post_to_queued_p99_ms": ms(to_queue, 0.99),
+        "cmd_queued_to_agent_p50_ms": ms(queue_to_agent, 0.50),
+        "cmd_queued_to_agent_p99_ms": ms(queue_to_agent, 0.99),
         "status_to_api_p50_ms": ms(to_api, 0.50),
         "status_to_api_p99_ms": ms(to_api, 0.99),
     }
@@ -465,7 +474,9 @@ def _line(row: dict[str, Any]) -> str:
         f"{api_cpu}clients {cpu['clients']}% "
         f"gen {cpu['load_generator']}% machine {row['machine_cpu_pct']}% of both cores | "
         f"{row['commands']} cmds ({row['command_failures']} failed): POST->agent p50/p99="
-        f"{row['cmd_post_to_agent_p50_ms']}/{row['cmd_post_to_agent_p99_ms']} ms, status->API "
+        f"{row['cmd_post_to_agent_p50_ms']}/{row['cmd_post_to_agent_p99_ms']} ms (to queue "
+        f"{row['cmd_post_to_queued_p50_ms']}/{row['cmd_post_to_queued_p99_ms']}, queue to agent "
+        f"{row['cmd_queued_to_agent_p50_ms']}/{row['cmd_queued_to_agent_p99_ms']}), status->API "
         f"{row['status_to_api_p50_ms']}/{row['status_to_api_p99_ms']} ms"
     )
 

@@ -78,7 +78,8 @@ class CommandResponder:
                   "command": command["cmd"], "cmdId": command["cmdId"], "state": "success"}  # fmt: skip
         answered = time.time_ns()
         self._status.publish(self._string(data=json.dumps(status)))
-        self.times[command["cmdId"]] = [arrived, answered]
+        # The command's own timestamp is when the fleet client queued it (ms): it splits the path.
+        self.times[command["cmdId"]] = [arrived, answered, command["timestamp"] * 1_000_000]
 
     def matched(self) -> bool:
         return self._status.get_subscription_count() > 0

@@ -81,6 +81,21 @@ try:
     }
 except ValueError as exc:
     raise ImproperlyConfigured(f"environment variable DATABASE_URL is not a database URL: {exc}") from None
+# Web processes serve Django under ASGI, where each request runs in a thread of its own: a
+# persistent connection (DATABASE_CONN_MAX_AGE) would be one per thread and never reused. Django's
+# answer is the PostgreSQL backend's pool (psycopg_pool), shared by the threads of a process.
+if env_bool("DATABASE_POOL", False):
+    if DATABASES["default"]["ENGINE"] != "django.db.backends.postgresql":
+        raise ImproperlyConfigured("environment variable DATABASE_POOL needs a PostgreSQL DATABASE_URL")
+    if DATABASES["default"]["CONN_MAX_AGE"] != 0:
+        raise ImproperlyConfigured(
+            "environment variables DATABASE_POOL and DATABASE_CONN_MAX_AGE exclude each other: "
+            "a pooled connection goes back to the pool after each request"
+        )
+    DATABASES["default"].setdefault("OPTIONS", {})["pool"] = {
+        "min_size": 1,
+        "max_size": env_int("DATABASE_POOL_MAX_SIZE", 10, minimum=1),
+    }
 if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
     Path(DATABASES["default"]["NAME"]).parent.mkdir(parents=True, exist_ok=True)
     # The bridge writes the event log and telemetry history every few hundred ms while the web

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 
 _PRINT = (
@@ -16,7 +18,7 @@ _PRINT = (
     " 'layer': s.CHANNEL_LAYERS['default']['CONFIG']['hosts'], 'broker': s.CELERY_BROKER_URL,"
     " 'debug': s.DEBUG}))"
 )
-_CONTROLLED = {"DATABASE_URL", "REDIS_URL", "DEBUG", "SECRET_KEY"}
+_CONTROLLED = {"DATABASE_URL", "REDIS_URL", "DEBUG", "SECRET_KEY", "DATABASE_POOL", "DATABASE_CONN_MAX_AGE"}
 
 
 def _settings(env: dict[str, str], tmp_path: Path) -> subprocess.CompletedProcess[str]:
@@ -67,3 +69,48 @@ def test_a_bad_debug_value_is_refused_by_name(tmp_path: Path) -> None:
     result = _settings({"DEBUG": "maybe"}, tmp_path)
     assert result.returncode != 0
     assert "DEBUG='maybe'" in result.stderr
+
+
+def test_database_pool_needs_postgresql_and_no_persistent_connections(tmp_path: Path) -> None:
+    refused = _settings({"DATABASE_POOL": "1"}, tmp_path)
+    assert refused.returncode != 0
+    assert "DATABASE_POOL needs a PostgreSQL DATABASE_URL" in refused.stderr
+    both = _settings(
+        {"DATABASE_POOL": "1", "DATABASE_CONN_MAX_AGE": "60", "DATABASE_URL": "postgres://fd@db.internal/fd"},
+        tmp_path,
+    )
+    assert both.returncode != 0
+    assert "DATABASE_POOL and DATABASE_CONN_MAX_AGE exclude each other" in both.stderr
+
+
+_POOLED_QUERIES = (
+    "import threading, django; django.setup(); from django.db import connection, close_old_connections\n"
+    "seen = []\n"
+    "def query():\n"
+    "    with connection.cursor() as cursor:\n"
+    "        cursor.execute('SELECT pg_backend_pid()'); seen.append(cursor.fetchone()[0])\n"
+    "    connection.close()  # what Django does at the end of each request: back to the pool\n"
+    "for _ in range(3):\n"
+    "    threads = [threading.Thread(target=query) for _ in range(4)]\n"
+    "    [t.start() for t in threads]; [t.join() for t in threads]\n"
+    "print(connection.pool is not None, len(seen), len(set(seen)))\n"
+)
+
+
+def test_a_pooled_postgresql_connection_is_shared_by_request_threads(tmp_path: Path) -> None:
+    """Twelve 'requests' in threads of their own reuse at most the pool's connections."""
+    url = os.environ.get("FLEETDECK_TEST_POSTGRES_URL", "postgres://postgres@127.0.0.1:5432/test")
+    env = {"DATABASE_URL": url, "DATABASE_POOL": "1", "DATABASE_POOL_MAX_SIZE": "4"}
+    base = {k: v for k, v in os.environ.items() if k not in _CONTROLLED}
+    result = subprocess.run(
+        [sys.executable, "-c", _POOLED_QUERIES],
+        env={**base, "DJANGO_SETTINGS_MODULE": "webapp.settings", "FLEETDECK_VAR_DIR": str(tmp_path), **env},
+        cwd=ROOT, capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    if result.returncode != 0 and "Connection refused" in result.stderr:
+        pytest.skip(f"no PostgreSQL at {url} (set FLEETDECK_TEST_POSTGRES_URL)")
+    assert result.returncode == 0, result.stderr
+    pooled, queries, backends = result.stdout.split()
+    assert pooled == "True"
+    assert int(queries) == 12
+    assert int(backends) <= 4  # connections reused across threads, never more than the pool
