@@ -6,11 +6,14 @@ under load the queue fills while a pipeline executes and the next batch is large
 only the newest telemetry of each drone is SET (every message is still PUBLISHed), and the SETs
 go first so that a subscriber reading the key after a message sees at least that message.
 
-A batch's telemetry is one ``EVAL`` of :data:`WRITE_TELEMETRY` rather than a SET and a PUBLISH
-per message: redis-py spends ~8 us less CPU per message when it packs one command and parses one
-reply instead of two of each (25 -> 16 us a message in pipelines of 15 messages, this machine), and
-the bridge's CPU is what limits it at 1,000 drones. ``EVAL`` rather than ``EVALSHA``: a Redis that
-restarted has no script to lose, and hashing 300 bytes per pipeline costs Redis nothing measurable.
+A batch's SETs and PUBLISHes (telemetry, records, events, command statuses) are one ``EVAL`` of
+:data:`WRITE_BATCH` rather than a command each: redis-py spends ~8 us less CPU per message when it
+packs one command and parses one reply instead of two of each (25 -> 16 us a message in pipelines
+of 15 telemetry messages, this machine), and the bridge's CPU is what limits it at 1,000 drones;
+a fleet registering at once (a record and three events per drone) gains the most. ``EVAL`` rather
+than ``EVALSHA``: a Redis that restarted has no script to lose, and hashing 200 bytes per pipeline
+costs Redis nothing measurable. Within the script every SET goes before every PUBLISH, so a
+subscriber woken by a message that reads a key sees at least what that message announced.
 """
 
 from __future__ import annotations
@@ -32,17 +35,15 @@ log = logging.getLogger("fleet.bridge.redis")
 MAX_BATCH = 2000
 _STOP = ("stop",)
 
-#: KEYS: the telemetry keys of the drones in the batch. ARGV: for each key its value, then the batch
-#: channel and payload, then (channel, message) pairs to PUBLISH in order. Returns the key count.
-WRITE_TELEMETRY = """
+#: KEYS: the keys to SET, ARGV: their values, then (channel, message) pairs to PUBLISH in order.
+WRITE_BATCH = """
 local n = #KEYS
 for i = 1, n do
   redis.call('SET', KEYS[i], ARGV[i])
 end
-for i = n + 3, #ARGV, 2 do
+for i = n + 1, #ARGV, 2 do
   redis.call('PUBLISH', ARGV[i], ARGV[i + 1])
 end
-redis.call('PUBLISH', ARGV[n + 1], ARGV[n + 2])
 return n
 """
 
@@ -112,65 +113,63 @@ class RedisWriter:
     def _write(self, batch: list[tuple[Any, ...]]) -> None:
         if not batch:
             return
-        pipe = self._redis.pipeline(transaction=False)
-        telemetry = [op for op in batch if op[0] == "telem"]
-        latest = {op[1]: op for op in telemetry}
-        #: Position of the telemetry EVAL in the pipeline and the messages it carries.
-        weights: dict[int, int] = {}
-        if telemetry:
-            weights[self._telemetry(pipe, telemetry, latest)] = len(telemetry)
+        sets: dict[str, str] = {}
+        publish: list[str] = []
+        latest: dict[str, tuple[Any, ...]] = {}
+        telemetry: list[tuple[str, str]] = []
+        records: set[str] = set()
+        others: list[tuple[Any, ...]] = []
         for op in batch:
             kind = op[0]
-            if kind == "record":
-                if op[1] not in self._known:
-                    pipe.sadd(keys.DRONES, op[1])
-                pipe.set(keys.record(op[1]), op[2])
+            if kind == "telem":
+                latest[op[1]] = op
+                telemetry.append((op[1], op[2]))
+                publish += (keys.telem_channel(op[1]), op[2])
+            elif kind == "record":
+                records.add(op[1])
+                sets[keys.record(op[1])] = op[2]
             elif kind == "pub":
-                pipe.publish(op[1], op[2])
-            elif kind == "hincr":
+                publish += (op[1], op[2])
+            else:
+                others.append(op)
+        for drone_id, (_, _, raw, received_ms) in latest.items():
+            sets[keys.telem(drone_id)] = f'{raw.rstrip()[:-1]},"receivedMs":{received_ms}}}'
+        if telemetry:
+            publish += (keys.TELEMETRY_BATCH, telemetry_batch.encode(telemetry))
+        pipe = self._redis.pipeline(transaction=False)
+        new = [d for d in (*latest, *records) if d not in self._known]
+        if new:
+            pipe.sadd(keys.DRONES, *new)
+        script_at = None
+        if sets or publish:
+            script_at = len(pipe.command_stack)
+            pipe.eval(WRITE_BATCH, len(sets), *sets, *sets.values(), *publish)
+        # After the script: a mission request's reply must not wake its caller before the record
+        # and the events it answers for are written.
+        for op in others:
+            if op[0] == "hincr":
                 for name, amount in op[1].items():
                     pipe.hincrby(keys.COUNTERS, name, amount)
-            elif kind == "alive":
+            elif op[0] == "alive":
                 pipe.set(keys.ALIVE, op[1], ex=op[2])
-            elif kind == "reply":
+            elif op[0] == "reply":
                 pipe.lpush(op[1], op[2])
                 pipe.expire(op[1], 60)
         results = self._execute(pipe, len(batch))
         if results is None:
             return
-        self._known.update(latest)
-        self._known.update(op[1] for op in batch if op[0] == "record")
-        failed = [(index, r) for index, r in enumerate(results) if isinstance(r, Exception)]
-        if failed:
-            lost = sum(weights.get(index, 1) for index, _ in failed)
+        refused = [index for index, r in enumerate(results) if isinstance(r, Exception)]
+        script_refused = script_at in refused
+        if refused:
+            # The script carries every telemetry, record and publish operation of the batch.
+            lost = len(refused) - 1 + len(batch) - len(others) if script_refused else len(refused)
             self._counters.incr("dropped.redis_error", lost)
-            self._errors.log(logging.ERROR, "error", f"{lost} Redis writes failed: {failed[0][1]}")
-        if telemetry and not any(index in weights for index, _ in failed):
+            self._errors.log(logging.ERROR, "error", f"{lost} Redis writes failed: {results[refused[0]]}")
+            if script_refused:
+                return
+        self._known.update(new)
+        if telemetry:
             self._counters.incr("written.telemetry", len(telemetry))
-
-    def _telemetry(
-        self,
-        pipe: redis.client.Pipeline,
-        telemetry: list[tuple[Any, ...]],
-        latest: dict[str, tuple[Any, ...]],
-    ) -> int:
-        """The batch's telemetry: new drones added to the fleet set, then one :data:`WRITE_TELEMETRY`
-        (its index in the pipeline is returned)."""
-        new = [drone_id for drone_id in latest if drone_id not in self._known]
-        if new:
-            pipe.sadd(keys.DRONES, *new)
-        names = [keys.telem(drone_id) for drone_id in latest]
-        args: list[str] = []
-        for _, _, raw, received_ms in latest.values():
-            body = raw.rstrip()
-            args.append(f'{body[:-1]},"receivedMs":{received_ms}}}')
-        args.append(keys.TELEMETRY_BATCH)
-        args.append(telemetry_batch.encode((op[1], op[2]) for op in telemetry))
-        for _, drone_id, raw, _ in telemetry:
-            args.append(keys.telem_channel(drone_id))
-            args.append(raw)
-        pipe.eval(WRITE_TELEMETRY, len(names), *names, *args)
-        return len(pipe.command_stack) - 1
 
     def _execute(self, pipe: redis.client.Pipeline, size: int) -> list[Any] | None:
         """Run the pipeline, retrying while Redis is unreachable (the bridge keeps ingesting

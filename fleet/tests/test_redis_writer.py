@@ -44,17 +44,30 @@ def test_one_batch_sets_the_newest_telemetry_and_publishes_every_message(clean: 
     time.sleep(0.1)
     counters = Counters()
     writer = RedisWriter(clean, counters)
+    pubsub.subscribe(keys.EVENTS)
+    time.sleep(0.1)
     sent = [("a1", telemetry("a1", 1)), ("b2", telemetry("b2", 2)), ("a1", telemetry("a1", 3))]
-    writer._write([("telem", drone_id, raw, 1000 + i) for i, (drone_id, raw) in enumerate(sent)])
+    ops = [("telem", drone_id, raw, 1000 + i) for i, (drone_id, raw) in enumerate(sent)]
+    ops[1:1] = [
+        ("record", "c3", '{"droneId":"c3"}'),
+        ("pub", keys.EVENTS, "e1"),
+        ("reply", "fd:reply:r1", "ok"),
+    ]
+    ops.append(("pub", keys.EVENTS, "e2"))
+    writer._write(ops)
 
-    got = messages(pubsub, 4)
-    per_drone = [(channel, raw) for channel, raw in got if channel != keys.TELEMETRY_BATCH]
+    got = messages(pubsub, 6)
+    assert [raw for channel, raw in got if channel == keys.EVENTS] == ["e1", "e2"]
+    assert clean.get(keys.record("c3")) == '{"droneId":"c3"}'
+    assert clean.lrange("fd:reply:r1", 0, -1) == ["ok"]
+    assert 0 < clean.ttl("fd:reply:r1") <= 60
+    per_drone = [(channel, raw) for channel, raw in got if channel.startswith("fd:telem:")]
     assert per_drone == [(keys.telem_channel(d), raw) for d, raw in sent]
     [batch] = [raw for channel, raw in got if channel == keys.TELEMETRY_BATCH]
     assert list(telemetry_batch.decode(batch)) == sent
     assert json.loads(clean.get(keys.telem("a1"))) == {**json.loads(sent[2][1]), "receivedMs": 1002}
     assert json.loads(clean.get(keys.telem("b2"))) == {**json.loads(sent[1][1]), "receivedMs": 1001}
-    assert clean.smembers(keys.DRONES) == {"a1", "b2"}
+    assert clean.smembers(keys.DRONES) == {"a1", "b2", "c3"}
     assert counters.totals() == {"written.telemetry": 3}
     pubsub.close()
 
@@ -77,8 +90,8 @@ def no_eval_client(clean: redis.Redis) -> Iterator[redis.Redis]:
 def test_a_refused_telemetry_write_counts_every_message_it_carried(
     clean: redis.Redis, no_eval_client: redis.Redis
 ) -> None:
-    """Redis refusing the batch's script: its messages are counted as dropped, not as written, and
-    the other writes of the pipeline still happen."""
+    """Redis refusing the batch's script: every operation it carried is counted as dropped, none as
+    written, and the writes outside it (counters, replies) still happen."""
     counters = Counters()
     writer = RedisWriter(no_eval_client, counters)
     writer._write(
@@ -86,10 +99,12 @@ def test_a_refused_telemetry_write_counts_every_message_it_carried(
             ("telem", "c3", telemetry("c3", 1), 1),
             ("telem", "c3", telemetry("c3", 2), 2),
             ("record", "c3", '{"droneId":"c3"}'),
+            ("hincr", {"x": 1}),
         ]
     )
     totals = counters.totals()
-    assert totals.get("dropped.redis_error") == 2
+    assert totals.get("dropped.redis_error") == 3  # two telemetry messages and the record
     assert "written.telemetry" not in totals
-    assert clean.get(keys.record("c3")) == '{"droneId":"c3"}'
+    assert clean.get(keys.record("c3")) is None
     assert clean.get(keys.telem("c3")) is None
+    assert clean.hget(keys.COUNTERS, "x") == "1"  # outside the script: still written
