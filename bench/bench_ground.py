@@ -53,8 +53,10 @@ from common import (
     free_port,
     migrate,
     percentile,
+    redis_server_pid,
     start_bridge,
     start_daphne,
+    start_gunicorn,
 )
 
 PREFIX = "load"
@@ -345,18 +347,22 @@ def run_one(n: int, setup: Setup) -> dict[str, Any]:
     env = {**bridge_env(os.environ, setup.redis_url, setup.database_url), **DEPLOYED}
     bridge = start_bridge({**env, **BRIDGE_DEPLOYED}, setup.work / f"bridge-{n}.log", client)
     port = free_port("tcp")
-    daphne = api_daphne = clients = None
+    daphne = api_server = clients = None
     try:
         daphne = start_daphne(env, port, setup.work / f"daphne-{n}.log")
         pids = {"bridge": bridge.pid, "daphne": daphne.pid}
         api_port = port
-        if setup.args.api_daphne:
+        if setup.args.api_server != "same":
             api_port = free_port("tcp")
-            api_daphne = start_daphne(env, api_port, setup.work / f"daphne-api-{n}.log")
-            pids["daphne_api"] = api_daphne.pid
+            start_api = start_gunicorn if setup.args.api_server == "gunicorn" else start_daphne
+            api_server = start_api(env, api_port, setup.work / f"api-{n}.log")
+            pids["api"] = api_server.pid
         clients = Clients(port, setup.token, setup.args.clients)
         clients.wait_ready()
         pids["clients"] = clients.proc.pid
+        redis_pid = redis_server_pid(setup.redis_url)
+        if redis_pid is not None:
+            pids["redis"] = redis_pid
         got = _measure(n, setup, env, api_port, pids)
         got.per_client = clients.collect()
         got.probe.stop()
@@ -365,7 +371,7 @@ def run_one(n: int, setup: Setup) -> dict[str, Any]:
     finally:
         if clients is not None:
             clients.close()
-        for web in (daphne, api_daphne):
+        for web in (daphne, api_server):
             if web is not None:
                 web.stop()
         bridge.stop()
@@ -461,7 +467,7 @@ def _steady(latencies: array[int], sent_at: array[int], warm_up_s: float) -> dic
 
 def _line(row: dict[str, Any]) -> str:
     cpu = row["cpu_pct"]
-    api_cpu = f"daphne_api {cpu['daphne_api']}% " if "daphne_api" in cpu else ""
+    api_cpu = f"API server {cpu['api']}% " if "api" in cpu else ""
     return (
         f"N={row['drones']:>4} load={row['load_avg_1m']:<5} published={row['published']} "
         f"bridge rx/wr={row['bridge_received']}/{row['bridge_written']} drops={row['bridge_dropped'] or 0} | "
@@ -471,7 +477,7 @@ def _line(row: dict[str, Any]) -> str:
         f"(after warm-up p50/p99 {row['steady_p50_ms']}/{row['steady_p99_ms']}) "
         f"(pub->Redis p50/p99 {row['pub_to_redis_p50_ms']}/{row['pub_to_redis_p99_ms']}) | "
         f"CPU bridge {cpu['bridge']}% daphne {cpu['daphne']}% "
-        f"{api_cpu}clients {cpu['clients']}% "
+        f"{api_cpu}redis {cpu.get('redis', '?')}% clients {cpu['clients']}% "
         f"gen {cpu['load_generator']}% machine {row['machine_cpu_pct']}% of both cores | "
         f"{row['commands']} cmds ({row['command_failures']} failed): POST->agent p50/p99="
         f"{row['cmd_post_to_agent_p50_ms']}/{row['cmd_post_to_agent_p99_ms']} ms (to queue "
@@ -488,9 +494,11 @@ def main() -> None:
     parser.add_argument("--clients", type=int, default=3)
     parser.add_argument("--cmd-interval", type=float, default=0.1, help="seconds between commands")
     parser.add_argument(
-        "--api-daphne",
-        action="store_true",
-        help="send the commands to a second daphne, apart from the websockets' (docs/deployment.md)",
+        "--api-server",
+        choices=("same", "daphne", "gunicorn"),
+        default="same",
+        help="where the commands go: the websockets' daphne (same), or a web process of their own, "
+        "daphne (ASGI) or gunicorn (WSGI) as docs/deployment.md deploys",
     )
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args()

@@ -11,6 +11,7 @@ import re
 import subprocess
 import sys
 import time
+import urllib.parse
 import urllib.request
 import uuid
 from collections.abc import Iterable, Mapping
@@ -26,7 +27,8 @@ if str(ROOT) not in sys.path:
 from tests.isolation import free_port  # noqa: E402
 
 __all__ = ["ROOT", "Child", "CpuMeter", "bridge_env", "create_user", "free_port", "migrate",
-           "percentile", "start_bridge", "start_daphne", "wait_redis_key"]  # fmt: skip
+           "percentile", "redis_server_pid", "start_bridge", "start_daphne", "start_gunicorn",
+           "wait_redis_key"]  # fmt: skip
 
 PYTHON = sys.executable
 
@@ -102,6 +104,15 @@ class Child:
         self._log.close()
 
 
+def redis_server_pid(redis_url: str) -> int | None:
+    """The pid of the Redis server listening on the URL's port on this machine (None: not local)."""
+    port = urllib.parse.urlsplit(redis_url).port or 6379
+    for conn in psutil.net_connections("tcp"):
+        if conn.status == psutil.CONN_LISTEN and conn.laddr.port == port and conn.pid:
+            return conn.pid
+    return None
+
+
 def wait_redis_key(client: Any, key: str, child: Child, timeout_s: float = 60.0) -> None:
     deadline = time.monotonic() + timeout_s
     while not client.exists(key):
@@ -121,25 +132,39 @@ def start_bridge(env: Mapping[str, str], log_path: Path, client: Any) -> Child:
     return bridge
 
 
-def start_daphne(env: Mapping[str, str], port: int, log_path: Path, timeout_s: float = 30.0) -> Child:
+def start_daphne(env: Mapping[str, str], port: int, log_path: Path) -> Child:
     """daphne serving ``webapp.asgi:application`` on 127.0.0.1:``port``, returned once /healthz answers."""
     argv = [PYTHON, "-m", "daphne", "-v", "0", "-b", "127.0.0.1", "-p", str(port), "webapp.asgi:application"]
-    daphne = Child(argv, env, log_path)
+    return _start_web(argv, env, port, log_path)
+
+
+def start_gunicorn(env: Mapping[str, str], port: int, log_path: Path, threads: int = 16) -> Child:
+    """gunicorn serving ``webapp.wsgi:application`` (one threaded worker: HTTP only, no websockets)
+    on 127.0.0.1:``port``, returned once /healthz answers."""
+    argv = [PYTHON, "-m", "gunicorn", "-b", f"127.0.0.1:{port}", "-k", "gthread", "--threads", str(threads),
+            "-w", "1", "--log-level", "warning", "webapp.wsgi:application"]  # fmt: skip
+    return _start_web(argv, env, port, log_path)
+
+
+def _start_web(
+    argv: list[str], env: Mapping[str, str], port: int, log_path: Path, timeout_s: float = 30.0
+) -> Child:
+    server = Child(argv, env, log_path)
     deadline = time.monotonic() + timeout_s
     while True:
         try:
             urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).close()
-            return daphne
+            return server
         except OSError:
-            if time.monotonic() > deadline or not daphne.alive():
-                daphne.stop()
-                raise RuntimeError(f"daphne did not start; see {log_path}") from None
+            if time.monotonic() > deadline or not server.alive():
+                server.stop()
+                raise RuntimeError(f"{argv[2]} did not start; see {log_path}") from None
             time.sleep(0.2)
 
 
 class CpuMeter:
-    """CPU time of one process (all its threads) between :meth:`start` and :meth:`stop`, as % of
-    one core."""
+    """CPU time of one process (all its threads, and its child processes: gunicorn's worker)
+    between :meth:`start` and :meth:`stop`, as % of one core."""
 
     def __init__(self, pid: int):
         self._proc = psutil.Process(pid)
@@ -148,8 +173,14 @@ class CpuMeter:
 
     @staticmethod
     def _cpu(proc: psutil.Process) -> float:
-        times = proc.cpu_times()
-        return times.user + times.system
+        total = 0.0
+        for member in (proc, *proc.children(recursive=True)):
+            try:
+                times = member.cpu_times()
+            except psutil.NoSuchProcess:
+                continue
+            total += times.user + times.system
+        return total
 
     def start(self) -> CpuMeter:
         self._cpu0, self._wall0 = self._cpu(self._proc), time.monotonic()
