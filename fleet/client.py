@@ -115,8 +115,11 @@ class FleetClient:
 
     # -- commanding ----------------------------------------------------------------------------
 
-    def send_command(self, drone_id: str, body: dict[str, Any], source: CommandSource) -> str:
-        """Validate, admit and queue a command for the bridge; returns its ``cmdId``.
+    def send_command(
+        self, drone_id: str, body: dict[str, Any], source: CommandSource, *, reply: bool = False
+    ) -> str:
+        """Validate, admit and queue a command for the bridge; returns its ``cmdId``. With
+        ``reply``, the bridge also RPUSHes every status about it to ``keys.cmd_reply(cmdId)``.
         Raises ``ProtocolError`` (400), ``DroneNotFound`` (404), ``DroneConflict`` (409)."""
         codec.validate_command(body, body_only=True)
         view = self.drone(drone_id)
@@ -133,7 +136,10 @@ class FleetClient:
         message = {**body, "droneId": drone_id, "timestamp": now, "cmdId": cmd_id}
         codec.validate_command(message)
         source_body = {"kind": str(source.kind), "name": source.name, "missionId": source.mission_id}
-        self.redis.lpush(keys.COMMANDS, json.dumps({"message": message, "source": source_body}))
+        envelope: dict[str, Any] = {"message": message, "source": source_body}
+        if reply:
+            envelope["reply"] = True
+        self.redis.lpush(keys.COMMANDS, json.dumps(envelope))
         return cmd_id
 
     def send_and_wait(
@@ -146,19 +152,21 @@ class FleetClient:
     ) -> tuple[str, dict[str, Any] | None]:
         """Send and wait for the command's first status (``until="start"``: start, queued, or an
         immediate success/failure) or its terminal one (``"end"``). Returns the cmdId and that
-        status (with ``terminal``), or ``None`` on timeout. Subscribes before sending, so no
-        status can be missed."""
+        status (with ``terminal``), or ``None`` on timeout.
+
+        The statuses come on the command's own reply list, not by pub/sub: nothing can be missed
+        between sending and listening, and no connection is opened per command (a subscription
+        costs a connection of its own, with its handshake, TLS and AUTH included)."""
         if until not in ("start", "end"):
             raise ValueError(f"until must be 'start' or 'end', not {until!r}")
         cmd_id = body.get("cmdId") or uuid.uuid4().hex
-        with self.redis.pubsub(ignore_subscribe_messages=True) as pubsub:
-            pubsub.subscribe(keys.cmd_channel(cmd_id))
-            self.send_command(drone_id, {**body, "cmdId": cmd_id}, source)
-            deadline = time.monotonic() + timeout_s
-            while (message := self._next(pubsub, deadline)) is not None:
-                status = json.loads(message["data"])
-                if until == "start" or status.get("terminal"):
-                    return cmd_id, status
+        self.send_command(drone_id, {**body, "cmdId": cmd_id}, source, reply=True)
+        reply = keys.cmd_reply(cmd_id)
+        deadline = time.monotonic() + timeout_s
+        while (raw := self._pop(reply, deadline)) is not None:
+            status = json.loads(raw)
+            if until == "start" or status.get("terminal"):
+                return cmd_id, status
         return cmd_id, None
 
     # -- missions ------------------------------------------------------------------------------
@@ -175,10 +183,10 @@ class FleetClient:
         reply = keys.reply(uuid.uuid4().hex)
         body = {"op": op, "droneId": drone_id, "missionId": mission_id, "reply": reply}
         self.redis.lpush(keys.REQUESTS, json.dumps(body))
-        answer = self.redis.blpop([reply], timeout=timeout_s)
+        answer = self._pop(reply, time.monotonic() + timeout_s)
         if answer is None:
             raise BridgeTimeout(f"the bridge did not answer {op} {drone_id} to {mission_id} in {timeout_s}s")
-        result = json.loads(answer[1])
+        result = json.loads(answer)
         if result.get("ok"):
             return
         error = result.get("error") or {}
@@ -187,6 +195,15 @@ class FleetClient:
         raise cls(error.get("detail", f"{op} refused"), drone_id=error.get("droneId", drone_id), **data)
 
     # -- internals -----------------------------------------------------------------------------
+
+    def _pop(self, key: str, deadline: float) -> str | None:
+        """The next item of a reply list, or None at ``deadline``. BLPOPs of at most a second: a
+        longer one would outlast redis-py's default socket timeout (5 s) and fail as a lost Redis."""
+        while (left := deadline - time.monotonic()) > 0:
+            item = self.redis.blpop([key], timeout=max(0.01, min(left, 1.0)))  # 0 would block for ever
+            if item is not None:
+                return item[1]
+        return None
 
     @staticmethod
     def _next(pubsub: redis.client.PubSub, deadline: float) -> dict[str, Any] | None:

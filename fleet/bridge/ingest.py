@@ -2,7 +2,8 @@
 
 ROS 2 callbacks, the command pump and the monitor only queue work here; this thread decodes each
 message, applies it, and turns what changed into writes: the drone's telemetry and record to Redis,
-every event to ``fd:events`` (and command statuses to ``fd:cmd:<cmdId>``), log lines and telemetry
+every event to ``fd:events`` (and command statuses to ``fd:cmd:<cmdId>``, and to the command's
+reply list when its sender waits), log lines and telemetry
 history to the database, mission-end requests to the mission side's hook.
 """
 
@@ -46,6 +47,9 @@ Origin = tuple[str, str, str | None]
 _STOP = ("stop",)
 #: Put on the main queue after an urgent item, so that an idle ingest thread wakes up for it.
 _WAKE = ("wake",)
+#: Commands whose sender waits on their reply list, at most (the oldest is forgotten first: its
+#: waiter has long timed out, ``FLEETDECK_CMD_WAIT_MAX_S`` is 60 s).
+MAX_WAITED = 10_000
 
 
 def source_from_dict(data: Any) -> CommandSource:
@@ -84,6 +88,8 @@ class Ingest:
         #: Commands and mission requests: handled before the next queued message, so that an
         #: operator's command never waits behind a backlog of telemetry.
         self._urgent: collections.deque[tuple[Any, ...]] = collections.deque()
+        #: cmdIds whose statuses also go to their reply list (``keys.cmd_reply``), oldest first.
+        self._waited: collections.OrderedDict[str, None] = collections.OrderedDict()
         self._written: dict[str, int] = {}
         self._last_history: dict[str, int] = {}
         self._drops = RateLimitedLog(log)
@@ -238,6 +244,10 @@ class Ingest:
     def _on_command(self, payload: Any) -> None:
         message = payload.get("message") if isinstance(payload, dict) else None
         cmd_id = message.get("cmdId") if isinstance(message, dict) else None
+        if isinstance(cmd_id, str) and payload.get("reply") is True:
+            self._waited[cmd_id] = None
+            if len(self._waited) > MAX_WAITED:
+                self._waited.popitem(last=False)
         try:
             message = codec.validate_command(message)
             source = source_from_dict(payload.get("source"))
@@ -274,7 +284,15 @@ class Ingest:
             "terminal": True,
             "notSent": True,
         }
-        self._redis.put_publish(keys.cmd_channel(cmd_id), dumps(status))
+        self._command_status(cmd_id, dumps(status), terminal=True)
+
+    def _command_status(self, cmd_id: str, status: str, *, terminal: bool) -> None:
+        """A status about a command: on its channel, and on its reply list when its sender waits."""
+        self._redis.put_publish(keys.cmd_channel(cmd_id), status)
+        if cmd_id in self._waited:
+            self._redis.put_reply(keys.cmd_reply(cmd_id), status)
+            if terminal:
+                del self._waited[cmd_id]
 
     def _on_request(self, payload: Any) -> None:
         """Mission assignment requests of the fleet client: assign or release, answered on the
@@ -331,7 +349,7 @@ class Ingest:
             if event.cmd_id is not None:
                 body = dict(status) if status is not None else {"droneId": event.drone_id}
                 body["terminal"] = event.terminal
-                self._redis.put_publish(keys.cmd_channel(event.cmd_id), dumps(body))
+                self._command_status(event.cmd_id, dumps(body), terminal=event.terminal)
         elif isinstance(event, MissionEndRequested):
             self._hooks.submit(event)
         elif isinstance(event, CriticalBatteryReturn):

@@ -30,5 +30,10 @@ def cmd_channel(cmd_id: str) -> str:
     return f"{PREFIX}cmd:{cmd_id}"
 
 
+def cmd_reply(cmd_id: str) -> str:
+    """The list where the bridge RPUSHes a command's statuses when its sender asked to wait."""
+    return f"{PREFIX}cmdreply:{cmd_id}"
+
+
 def reply(request_id: str) -> str:
     return f"{PREFIX}reply:{request_id}"

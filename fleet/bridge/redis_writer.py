@@ -153,7 +153,7 @@ class RedisWriter:
             elif op[0] == "alive":
                 pipe.set(keys.ALIVE, op[1], ex=op[2])
             elif op[0] == "reply":
-                pipe.lpush(op[1], op[2])
+                pipe.rpush(op[1], op[2])  # in order, for a BLPOP
                 pipe.expire(op[1], 60)
         results = self._execute(pipe, len(batch))
         if results is None:

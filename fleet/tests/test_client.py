@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Iterator
 
 import pytest
@@ -101,3 +102,28 @@ def test_send_and_wait_refuses_an_unknown_phase(client: FleetClient) -> None:
 
 def test_bridge_redis_is_real(client: FleetClient) -> None:
     assert isinstance(client.redis, redis.Redis) and client.redis.ping()
+
+
+def test_a_wait_longer_than_the_redis_socket_timeout_ends_in_none_not_an_error(client: FleetClient) -> None:
+    """redis-py's sockets time out after 5 s: a 6 s wait must still just end without a status."""
+    from agent.protocol import codec
+
+    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    started = time.monotonic()
+    cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "start", 6)
+    assert status is None
+    assert 6 <= time.monotonic() - started < 30  # it waited its timeout, and ended
+    queued = json.loads(client.redis.lindex(keys.COMMANDS, 0))
+    assert queued["message"]["cmdId"] == cmd_id and queued["reply"] is True
+
+
+def test_send_and_wait_returns_the_statuses_from_the_reply_list_in_order(client: FleetClient) -> None:
+    from agent.protocol import codec
+
+    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    cmd_id = "c-reply-1"
+    for state, terminal in (("start", False), ("finish", True)):  # as the bridge RPUSHes them
+        client.redis.rpush(keys.cmd_reply(cmd_id), json.dumps({"state": state, "terminal": terminal}))
+    body = {"mode": "action", "cmd": "arm", "cmdId": cmd_id}
+    assert client.send_and_wait("d1", body, ALICE, "start", 2)[1] == {"state": "start", "terminal": False}
+    assert client.send_and_wait("d1", body, ALICE, "end", 2)[1] == {"state": "finish", "terminal": True}
