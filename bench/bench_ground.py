@@ -103,8 +103,8 @@ def _client_main(port: int, token: str, clients: int, *, ready: Any, stop: Any, 
                     if seen is None:
                         seen = seqs[drone_id] = set()
                     seen.add(message["seq"])
-            elif kind == "event":
-                self.stat["events"] += 1
+            elif kind == "events":
+                self.stat["events"] += len(frame["events"])
             elif kind == "dropped":
                 self.stat["dropped"] += frame["count"]
             elif kind == "snapshot":

@@ -466,25 +466,19 @@ def test_a_viewer_websocket_gets_the_drones_telemetry_and_the_events_of_an_api_c
         assert reply.json()["status"]["state"] == "failure"
 
         def event(name: str, **fields: Any) -> Any:
-            return lambda f: (
-                f["type"] == "event"
-                and f["event"]["event"] == name
-                and all(f["event"].get(k) == v for k, v in fields.items())
-            )
+            return lambda e: e["event"] == name and all(e.get(k) == v for k, v in fields.items())
 
-        sent = socket.wait(event("CommandSent", cmd_id=cmd_id), "the CommandSent event")["event"]
+        sent = socket.wait_event(event("CommandSent", cmd_id=cmd_id), "CommandSent")
         assert (sent["drone_id"], sent["source"]["kind"], sent["source"]["name"]) == (
             DRONE,
             "token",
             OPERATOR,
         )
-        update = socket.wait(event("CommandUpdate", cmd_id=cmd_id), "the CommandUpdate event")["event"]
+        update = socket.wait_event(event("CommandUpdate", cmd_id=cmd_id), "CommandUpdate")
         assert (update["state"], update["reason"], update["terminal"]) == ("failure", "disarmed", True)
-        socket.wait(event("LogLine", drone_id=DRONE, text="Failure on takeoff: disarmed"), "the log line")
-        frames = socket.snapshot()
-        assert frames.index(next(f for f in frames if event("CommandSent", cmd_id=cmd_id)(f))) < frames.index(
-            next(f for f in frames if event("CommandUpdate", cmd_id=cmd_id)(f))
-        )
+        socket.wait_event(event("LogLine", drone_id=DRONE, text="Failure on takeoff: disarmed"), "log line")
+        events = socket.events()
+        assert events.index(sent) < events.index(update)
     finally:
         socket.close()
 

@@ -8,12 +8,17 @@ one batch frame ``{"type": "telemetry", "drones": {id: message, ...}}`` and are 
 ``min_gap_s`` apart, so a client receives at most ``1 / min_gap_s`` telemetry frames a second
 however many drones there are.
 
-Events are never coalesced: each becomes one ``{"type": "event", "event": {...}}`` frame, in the
-order it arrived. Frames wait in a bounded outbox until the client's sender takes them; when a slow
-client lets ``max_backlog`` telemetry frames pile up, the oldest is dropped, its samples counted and
-the client told with ``{"type": "dropped", "count": n, "total": N}`` before its next telemetry
-frame. Events are never dropped: a client that lets ``max_events`` of them pile up is
-:attr:`overflowed` and must be disconnected (it reloads the fleet on reconnecting).
+Events are never coalesced or dropped: they go out in the order they arrived, as
+``{"type": "events", "events": [{...}, ...]}`` frames holding every event waiting when the sender
+takes the next frame (at most ``MAX_EVENTS_PER_FRAME``). One frame per event cost daphne ~100 us
+each: a fleet of 1,000 drones registering at once (three events each, three clients) held telemetry
+back by up to half a second (bench/bench_ground.py).
+
+Frames wait in a bounded outbox until the client's sender takes them; when a slow client lets
+``max_backlog`` telemetry frames pile up, the oldest is dropped, its samples counted and the client
+told with ``{"type": "dropped", "count": n, "total": N}`` before its next telemetry frame. Events
+are never dropped: a client that lets ``max_events`` of them pile up is :attr:`overflowed` and
+must be disconnected (it reloads the fleet on reconnecting).
 
 Payloads stay the JSON strings the bridge published: frames are built by concatenation, so a
 message fanned out to many clients is parsed by none of them.
@@ -28,6 +33,8 @@ from typing import Literal
 
 #: Tokens of a drone's bucket: a message arriving a little early after a late one still passes.
 BURST = 2.0
+#: Events in one frame at most, so that a long backlog still goes out in frames of bounded size.
+MAX_EVENTS_PER_FRAME = 500
 
 FrameKind = Literal["telemetry", "event", "control"]
 
@@ -84,9 +91,9 @@ def telemetry_frame(messages: dict[str, str]) -> str:
     return f'{{"type":"telemetry","drones":{{{body}}}}}'
 
 
-def event_frame(raw_event: str) -> str:
-    """``{"type": "event", "event": {...}}`` from a raw ``event_to_dict`` JSON string."""
-    return f'{{"type":"event","event":{raw_event}}}'
+def events_frame(raw_events: list[str]) -> str:
+    """``{"type": "events", "events": [...]}`` from raw ``event_to_dict`` JSON strings."""
+    return f'{{"type":"events","events":[{",".join(raw_events)}]}}'
 
 
 def dropped_frame(count: int, total: int) -> str:
@@ -108,7 +115,7 @@ class ClientStream:
         self._buckets: dict[str, _Bucket] = {}
         self._outbox: deque[_Frame] = deque()
         self._telemetry_frames = 0
-        self._event_frames = 0
+        self._events_waiting = 0
         self._last_flush = now - limits.min_gap_s
         self._dropped_unreported = 0
         #: Telemetry samples dropped because this client was too slow, since it connected.
@@ -133,11 +140,11 @@ class ClientStream:
         return max(self._ready_at(drone_id), self._last_flush + self.limits.min_gap_s)
 
     def offer_event(self, raw_event: str) -> None:
-        if self._event_frames >= self.limits.max_events:
+        if self._events_waiting >= self.limits.max_events:
             self.overflowed = True
             return
-        self._outbox.append(_Frame("event", event_frame(raw_event)))
-        self._event_frames += 1
+        self._outbox.append(_Frame("event", raw_event))  # framed with its neighbours when sent
+        self._events_waiting += 1
 
     def offer_control(self, text: str) -> None:
         """A frame of the server's own (snapshot, notices): in order, never dropped, not counted."""
@@ -209,7 +216,12 @@ class ClientStream:
         if frame.kind == "telemetry":
             self._telemetry_frames -= 1
         elif frame.kind == "event":
-            self._event_frames -= 1
+            events = [frame.text]
+            outbox = self._outbox
+            while outbox and outbox[0].kind == "event" and len(events) < MAX_EVENTS_PER_FRAME:
+                events.append(outbox.popleft().text)
+            self._events_waiting -= len(events)
+            return events_frame(events)
         return frame.text
 
     def backlog(self) -> int:

@@ -4,7 +4,8 @@ Frames sent to the client (JSON text):
 - ``{"type": "snapshot", "drones": {id: {"record": {...}, "telemetry": {...}}}}`` first;
 - ``{"type": "telemetry", "drones": {id: <telemetry message>, ...}}``, at most
   ``FLEETDECK_WS_MAX_RATE_HZ`` times a second per drone;
-- ``{"type": "event", "event": <event_to_dict(...)>}``: state changes, commands, log lines, in order;
+- ``{"type": "events", "events": [<event_to_dict(...)>, ...]}``: state changes, commands, log lines,
+  in order, every event waiting when the frame is sent;
 - ``{"type": "dropped", "count": n, "total": N}``: telemetry samples lost because this client was slow;
 - ``{"type": "live", "ok": false|true}``: the ground lost / regained its Redis subscription.
 Close codes: 4401 not authenticated, 4403 no viewer role, 4008 too slow (events piled up), 1011 Redis

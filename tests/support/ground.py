@@ -233,13 +233,27 @@ class LiveSocket:
         with self._lock:
             return list(self.frames)
 
-    def wait(self, predicate: Callable[[Json], bool], what: str, timeout_s: float = 15) -> Json:
-        def found() -> Json | None:
-            frame = next((f for f in self.snapshot() if predicate(f)), None)
-            assert frame or self.closed is None, f"the websocket closed ({self.closed}) before {what}"
-            return frame
+    def events(self) -> list[Json]:
+        """Every event received so far, in order (they come batched in ``events`` frames)."""
+        return [event for f in self.snapshot() if f["type"] == "events" for event in f["events"]]
 
-        return wait_until(found, timeout_s, f"a websocket frame with {what}")
+    def wait(self, predicate: Callable[[Json], bool], what: str, timeout_s: float = 15) -> Json:
+        """The first frame matching ``predicate``."""
+        return self._wait(self.snapshot, predicate, f"a websocket frame with {what}", timeout_s)
+
+    def wait_event(self, predicate: Callable[[Json], bool], what: str, timeout_s: float = 15) -> Json:
+        """The first event matching ``predicate``."""
+        return self._wait(self.events, predicate, f"a websocket event: {what}", timeout_s)
+
+    def _wait(
+        self, items: Callable[[], list[Json]], predicate: Callable[[Json], bool], what: str, timeout_s: float
+    ) -> Json:
+        def found() -> Json | None:
+            item = next((i for i in items() if predicate(i)), None)
+            assert item or self.closed is None, f"the websocket closed ({self.closed}) before {what}"
+            return item
+
+        return wait_until(found, timeout_s, what)
 
     def close(self) -> None:
         self._exit.close()

@@ -6,7 +6,14 @@ import json
 
 import pytest
 
-from fleet.live.coalesce import BURST, ClientStream, LiveLimits, event_frame, telemetry_frame
+from fleet.live.coalesce import (
+    BURST,
+    MAX_EVENTS_PER_FRAME,
+    ClientStream,
+    LiveLimits,
+    events_frame,
+    telemetry_frame,
+)
 
 
 def telem(drone_id: str, seq: int) -> str:
@@ -50,9 +57,9 @@ def test_frames_are_valid_json_built_from_raw_messages() -> None:
             'we"ird': {"droneId": 'we"ird', "timestamp": 2, "seq": 2},
         },
     }
-    assert json.loads(event_frame('{"event":"StateChanged"}')) == {
-        "type": "event",
-        "event": {"event": "StateChanged"},
+    assert json.loads(events_frame(['{"event":"StateChanged"}', '{"event":"LogLine"}'])) == {
+        "type": "events",
+        "events": [{"event": "StateChanged"}, {"event": "LogLine"}],
     }
 
 
@@ -108,12 +115,16 @@ def test_a_rate_limited_drone_is_flushed_when_its_token_is_back() -> None:
     assert drain(stream)[0]["drones"]["d1"]["seq"] == 2
 
 
-def test_events_are_kept_in_order_and_never_coalesced() -> None:
+def test_events_waiting_go_out_together_in_order_and_never_coalesced() -> None:
     stream = ClientStream(LiveLimits(), now=0.0)
-    for index in range(100):
+    count = MAX_EVENTS_PER_FRAME + 100
+    for index in range(count):
         stream.offer_event(json.dumps({"event": "LogLine", "n": index}))
     frames = drain(stream)
-    assert [f["event"]["n"] for f in frames] == list(range(100))
+    assert [len(f["events"]) for f in frames] == [MAX_EVENTS_PER_FRAME, 100]  # bounded frames
+    assert [e["n"] for f in frames for e in f["events"]] == list(range(count))
+    stream.offer_event('{"event":"later"}')
+    assert drain(stream) == [{"type": "events", "events": [{"event": "later"}]}]
 
 
 def test_a_slow_client_loses_its_oldest_telemetry_and_is_told_how_much() -> None:
@@ -125,10 +136,10 @@ def test_a_slow_client_loses_its_oldest_telemetry_and_is_told_how_much() -> None
         assert stream.flush(tick * 1.0)
     stream.offer_event('{"event":"last"}')
     frames = drain(stream)
-    assert frames[0] == {"type": "event", "event": {"event": "first"}}
+    assert frames[0] == {"type": "events", "events": [{"event": "first"}]}
     assert frames[1] == {"type": "dropped", "count": 4, "total": 4}
     assert [f["drones"]["d1"]["seq"] for f in frames[2:5]] == [2, 3, 4]
-    assert frames[5] == {"type": "event", "event": {"event": "last"}}
+    assert frames[5] == {"type": "events", "events": [{"event": "last"}]}
     assert stream.dropped_total == 4
 
 

@@ -104,6 +104,11 @@ async def frames_until(
     return frames
 
 
+def events_in(frames: list[dict]) -> list[dict]:
+    """Every event of the frames, in order (events come in batches)."""
+    return [event for f in frames if f["type"] == "events" for event in f["events"]]
+
+
 def telemetry(drone_id: str, seq: int) -> str:
     return json.dumps({"droneId": drone_id, "timestamp": int(time.time() * 1000), "seq": seq, "battery": 0.9})
 
@@ -207,7 +212,7 @@ def test_a_viewer_gets_a_snapshot_then_telemetry_and_events(live_redis: str, use
         frames = await frames_until(comm, lambda f: len(f) >= 2)
         kinds = {f["type"]: f for f in frames}
         assert kinds["telemetry"]["drones"][drone]["seq"] == 1
-        assert kinds["event"]["event"] == {
+        assert kinds["events"]["events"][0] == {
             "event": "StateChanged",
             "drone_id": drone,
             "at_ms": 123,
@@ -276,8 +281,8 @@ def test_events_are_delivered_in_order_and_never_dropped(live_redis: str, user_w
             pipe.publish(keys.EVENTS, log_event(drone, index))
             pipe.publish(keys.TELEMETRY_BATCH, batch.encode([(drone, telemetry(drone, index))]))
         await pipe.execute()
-        frames = await frames_until(comm, lambda f: sum(x["type"] == "event" for x in f) >= count, 30)
-        texts = [f["event"]["text"] for f in frames if f["type"] == "event"]
+        frames = await frames_until(comm, lambda f: len(events_in(f)) >= count, 30)
+        texts = [e["text"] for e in events_in(frames)]
         assert texts == [f"line {index}" for index in range(count)]
         await pub.aclose()
         await comm.disconnect()
@@ -306,12 +311,12 @@ def test_a_slow_client_does_not_hold_up_others_and_is_told_what_it_lost(
             await pub.publish(keys.TELEMETRY_BATCH, batch.encode([(drone, telemetry(drone, index))]))
             await asyncio.sleep(0.03)  # slower than the 50 Hz limit: each one is a frame
         await pub.publish(keys.EVENTS, log_event(drone, 0))
-        fast_frames = await frames_until(fast, lambda f: bool(f) and f[-1]["type"] == "event")
+        fast_frames = await frames_until(fast, lambda f: bool(f) and f[-1]["type"] == "events")
         fast_seqs = [f["drones"][drone]["seq"] for f in fast_frames if f["type"] == "telemetry"]
         assert len(fast_seqs) >= rounds * 0.9, len(fast_seqs)  # the fast one got (nearly) all
         assert not any(f["type"] == "dropped" for f in fast_frames)
 
-        slow_frames = await frames_until(slow, lambda f: bool(f) and f[-1]["type"] == "event")
+        slow_frames = await frames_until(slow, lambda f: bool(f) and f[-1]["type"] == "events")
         dropped = sum(f["count"] for f in slow_frames if f["type"] == "dropped")
         slow_telemetry = [f for f in slow_frames if f["type"] == "telemetry"]
         assert dropped >= rounds - 20, dropped
