@@ -137,9 +137,15 @@ class FleetClient:
         codec.validate_command(message)
         source_body = {"kind": str(source.kind), "name": source.name, "missionId": source.mission_id}
         envelope: dict[str, Any] = {"message": message, "source": source_body}
-        if reply:
-            envelope["reply"] = True
-        self.redis.lpush(keys.COMMANDS, json.dumps(envelope))
+        if not reply:
+            self.redis.lpush(keys.COMMANDS, json.dumps(envelope))
+            return cmd_id
+        envelope["reply"] = True
+        pipe = self.redis.pipeline(transaction=False)
+        # A cmdId used again (a client's retry) must not find the earlier command's statuses.
+        pipe.delete(keys.cmd_reply(cmd_id))
+        pipe.lpush(keys.COMMANDS, json.dumps(envelope))
+        pipe.execute()
         return cmd_id
 
     def send_and_wait(

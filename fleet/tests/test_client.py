@@ -119,11 +119,26 @@ def test_a_wait_longer_than_the_redis_socket_timeout_ends_in_none_not_an_error(c
 
 def test_send_and_wait_returns_the_statuses_from_the_reply_list_in_order(client: FleetClient) -> None:
     from agent.protocol import codec
+    from fleet.tests.api_support import FakeBridgeEnd
 
     _store(client, _ready("d1"), received_ms=codec.now_ms())
-    cmd_id = "c-reply-1"
-    for state, terminal in (("start", False), ("finish", True)):  # as the bridge RPUSHes them
-        client.redis.rpush(keys.cmd_reply(cmd_id), json.dumps({"state": state, "terminal": terminal}))
-    body = {"mode": "action", "cmd": "arm", "cmdId": cmd_id}
-    assert client.send_and_wait("d1", body, ALICE, "start", 2)[1] == {"state": "start", "terminal": False}
-    assert client.send_and_wait("d1", body, ALICE, "end", 2)[1] == {"state": "finish", "terminal": True}
+    bridge = FakeBridgeEnd(client.redis)  # RPUSHes its statuses as the bridge does
+    bridge.answer([("start", False), ("finish", True)])
+    cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "end", 5)
+    bridge.join()
+    assert (status["state"], status["terminal"], status["cmdId"]) == ("finish", True, cmd_id)
+    assert client.redis.lrange(keys.cmd_reply(cmd_id), 0, -1) == []  # "start" was read first
+    bridge.answer([("start", False), ("finish", True)])
+    cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "start", 5)
+    bridge.join()
+    assert (status["state"], status["terminal"]) == ("start", False)
+
+
+def test_a_reused_cmd_id_never_returns_the_earlier_commands_statuses(client: FleetClient) -> None:
+    from agent.protocol import codec
+
+    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    stale = json.dumps({"state": "success", "terminal": True, "cmdId": "again"})
+    client.redis.rpush(keys.cmd_reply("again"), stale)  # left by a first command with this cmdId
+    body = {"mode": "action", "cmd": "arm", "cmdId": "again"}
+    assert client.send_and_wait("d1", body, ALICE, "start", 1) == ("again", None)  # no bridge: nothing new
