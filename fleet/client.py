@@ -37,6 +37,10 @@ class BridgeTimeout(TimeoutError):
     """The bridge did not answer a request in time (is ``manage.py fleet_bridge`` running?)."""
 
 
+class BridgeNotRunning(RuntimeError):
+    """No bridge heartbeat in Redis: a queued command would wait there with nobody to send it."""
+
+
 _ERRORS: dict[str, type[errors.FleetDomainError]] = {
     cls.code: cls
     for cls in (
@@ -116,13 +120,25 @@ class FleetClient:
     # -- commanding ----------------------------------------------------------------------------
 
     def send_command(
-        self, drone_id: str, body: dict[str, Any], source: CommandSource, *, reply: bool = False
+        self,
+        drone_id: str,
+        body: dict[str, Any],
+        source: CommandSource,
+        *,
+        reply: bool = False,
+        require_bridge: bool = False,
     ) -> str:
         """Validate, admit and queue a command for the bridge; returns its ``cmdId``. With
         ``reply``, the bridge also RPUSHes every status about it to ``keys.cmd_reply(cmdId)``.
-        Raises ``ProtocolError`` (400), ``DroneNotFound`` (404), ``DroneConflict`` (409)."""
+        Raises ``ProtocolError`` (400), then with ``require_bridge`` ``BridgeNotRunning`` (503),
+        then ``DroneNotFound`` (404), ``DroneConflict`` (409)."""
         codec.validate_command(body, body_only=True)
-        view = self.drone(drone_id)
+        # The drone and the bridge's heartbeat in one round trip: this is the command's hot path.
+        names = [keys.record(drone_id), keys.telem(drone_id)]
+        raw, telem, *alive = self.redis.mget([*names, keys.ALIVE] if require_bridge else names)
+        if require_bridge and alive[0] is None:
+            raise BridgeNotRunning("no heartbeat of the fleet bridge in Redis")
+        view = None if raw is None else self._view(raw, telem)
         now = codec.now_ms()
         check_command(
             drone_id,
@@ -155,6 +171,8 @@ class FleetClient:
         source: CommandSource,
         until: Literal["start", "end"],
         timeout_s: float,
+        *,
+        require_bridge: bool = False,
     ) -> tuple[str, dict[str, Any] | None]:
         """Send and wait for the command's first status (``until="start"``: start, queued, or an
         immediate success/failure) or its terminal one (``"end"``). Returns the cmdId and that
@@ -166,7 +184,9 @@ class FleetClient:
         if until not in ("start", "end"):
             raise ValueError(f"until must be 'start' or 'end', not {until!r}")
         cmd_id = body.get("cmdId") or uuid.uuid4().hex
-        self.send_command(drone_id, {**body, "cmdId": cmd_id}, source, reply=True)
+        self.send_command(
+            drone_id, {**body, "cmdId": cmd_id}, source, reply=True, require_bridge=require_bridge
+        )
         reply = keys.cmd_reply(cmd_id)
         deadline = time.monotonic() + timeout_s
         while (raw := self._pop(reply, deadline)) is not None:

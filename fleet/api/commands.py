@@ -6,17 +6,15 @@ module only adds what is particular to an HTTP client: who it is, and the bridge
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 from rest_framework.authentication import TokenAuthentication
 from rest_framework.request import Request
 
 from agent.protocol import validate_command
 from fleet.api.exceptions import BridgeUnavailable
+from fleet.client import BridgeNotRunning, FleetClient
 from fleet.domain.events import CommandSource, SourceKind
-
-if TYPE_CHECKING:
-    from fleet.client import FleetClient
 
 
 def command_source(request: Request) -> CommandSource:
@@ -45,9 +43,12 @@ def submit_command(
     (404) and DroneConflict (409).
     """
     validate_command(body, body_only=True)
-    if not client.bridge_alive():
-        raise BridgeUnavailable()
-    if wait is None:
-        return {"cmdId": client.send_command(drone_id, body, source)}
-    cmd_id, status = client.send_and_wait(drone_id, body, source, until=wait, timeout_s=timeout_s)
+    try:
+        if wait is None:
+            return {"cmdId": client.send_command(drone_id, body, source, require_bridge=True)}
+        cmd_id, status = client.send_and_wait(
+            drone_id, body, source, until=wait, timeout_s=timeout_s, require_bridge=True
+        )
+    except BridgeNotRunning:
+        raise BridgeUnavailable() from None
     return {"cmdId": cmd_id, "status": status}

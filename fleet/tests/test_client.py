@@ -142,3 +142,17 @@ def test_a_reused_cmd_id_never_returns_the_earlier_commands_statuses(client: Fle
     client.redis.rpush(keys.cmd_reply("again"), stale)  # left by a first command with this cmdId
     body = {"mode": "action", "cmd": "arm", "cmdId": "again"}
     assert client.send_and_wait("d1", body, ALICE, "start", 1) == ("again", None)  # no bridge: nothing new
+
+
+def test_require_bridge_refuses_to_queue_a_command_nobody_would_send(client: FleetClient) -> None:
+    from agent.protocol import codec
+    from fleet.client import BridgeNotRunning
+
+    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    for drone_id in ("d1", "ghost"):  # checked before the drone is: 503 comes before 404
+        with pytest.raises(BridgeNotRunning):
+            client.send_command(drone_id, {"mode": "action", "cmd": "arm"}, ALICE, require_bridge=True)
+    assert client.redis.llen(keys.COMMANDS) == 0
+    client.redis.set(keys.ALIVE, "bridge", ex=10)
+    client.send_command("d1", {"mode": "action", "cmd": "arm"}, ALICE, require_bridge=True)
+    assert client.redis.llen(keys.COMMANDS) == 1
