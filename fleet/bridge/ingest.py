@@ -3,8 +3,8 @@
 ROS 2 callbacks, the command pump and the monitor only queue work here; this thread decodes each
 message, applies it, and turns what changed into writes: the drone's telemetry and record to Redis,
 every event to ``fd:events`` (and command statuses to ``fd:cmd:<cmdId>``, and to the command's
-reply list when its sender waits), log lines and telemetry
-history to the database, mission-end requests to the mission side's hook.
+reply list when its sender waits), log lines and telemetry history to the database, mission-end
+requests to the mission side's hook.
 """
 
 from __future__ import annotations
@@ -247,7 +247,8 @@ class Ingest:
         if isinstance(cmd_id, str) and payload.get("reply") is True:
             self._waited[cmd_id] = None
             if len(self._waited) > MAX_WAITED:
-                self._waited.popitem(last=False)
+                forgotten, _ = self._waited.popitem(last=False)
+                self._drop("command", "wait_forgotten", f"{forgotten}: statuses no longer to its reply list")
         try:
             message = codec.validate_command(message)
             source = source_from_dict(payload.get("source"))

@@ -56,3 +56,29 @@ def test_a_command_is_sent_before_a_backlog_of_telemetry_is_worked_off() -> None
     assert telemetry_handled_at_send[0] <= 1, telemetry_handled_at_send  # not after the 2,000
     assert counters.totals().get("sent.command") == 1
     assert counters.totals().get("received.telemetry") == backlog
+
+
+def test_past_the_limit_the_oldest_waited_command_is_forgotten_and_counted(monkeypatch) -> None:
+    monkeypatch.setattr("fleet.bridge.ingest.MAX_WAITED", 2)
+    updater = StatusUpdater(FleetSettings())
+    updater.apply_telemetry(messages.telemetry("d1"))
+    counters = Counters()
+    redis_writer = RedisWriter(client=None, counters=counters)  # type: ignore[arg-type]  # never started
+    published: list[str] = []
+    ingest = Ingest(
+        updater, redis_writer, DbWriter(counters), HookRunner(lambda event: None), counters,
+        publish_command=published.append,
+    )  # fmt: skip
+    for index in range(3):
+        message = {
+            "mode": "action",
+            "cmd": "arm",
+            "droneId": "d1",
+            "timestamp": codec.now_ms(),
+            "cmdId": f"c{index}",
+        }
+        ingest.submit_command({"message": message, "source": {"kind": "user", "name": "op"}, "reply": True})
+    ingest.start()
+    ingest.stop()
+    assert len(published) == 3  # every command is still sent
+    assert counters.totals().get("dropped.command.wait_forgotten") == 1
