@@ -65,7 +65,10 @@ def test_first_flight_of_example_29(tmp_path, autopilot):
 
         third = fly_move(probe, sim, x=20, z=3)
         # Facing the other way, "right" is where we came from: back above the first waypoint, 3 m up.
-        assert distance_m(first["lat"], first["lon"], third["lat"], third["lon"]) == pytest.approx(0, abs=1)
+        # Each move is relative to where the drone really was: the first and the second arrival each
+        # ended within ACCEPTANCE_M of their targets, and the drone hovered through the turn meanwhile.
+        back = distance_m(first["lat"], first["lon"], third["lat"], third["lon"])
+        assert back == pytest.approx(0, abs=2 * ACCEPTANCE_M + 0.25)
 
         ret = probe.send(DRONE, "return", alt=15)
         assert probe.wait_state(ret, "start", 10)["altitude"] == pytest.approx(15.0)

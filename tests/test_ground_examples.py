@@ -252,7 +252,10 @@ def test_the_first_flight_of_example_29_through_the_rest_api(
 
     third = fly(x=20, z=3)
     # Facing the other way, "right" is where it came from: back above the first waypoint, 3 m higher.
-    assert distance_m(first["lat"], first["lon"], third["lat"], third["lon"]) == pytest.approx(0, abs=1)
+    # Each move is relative to where the drone really was: the first and the second arrival each
+    # ended within ACCEPTANCE_M of their targets, and the drone hovered through the turn meanwhile.
+    back = distance_m(first["lat"], first["lon"], third["lat"], third["lon"])
+    assert back == pytest.approx(0, abs=2 * ACCEPTANCE_M + 0.25)
     assert third["alt_amsl"] - second["alt_amsl"] == pytest.approx(3, abs=ACCEPTANCE_M)
 
     home_again = operator.status(DRONE, command("return", alt=15), "end", 180)
