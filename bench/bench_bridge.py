@@ -37,44 +37,12 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import ROOT, CpuMeter, bridge_env, migrate, percentile, start_bridge
+from common import ROOT, CpuMeter, TelemetryProbe, bridge_env, migrate, percentile, start_bridge
 
 from agent.ros_env import apply_defaults
 from tests.isolation import claim_ros_domain
 
 REDIS_DB = 8
-
-
-class TelemetrySubscriber(threading.Thread):
-    """Counts every ``fd:telem:*`` message and its latency from the publisher's ``sentNs``."""
-
-    def __init__(self, redis_url: str):
-        import redis
-
-        super().__init__(daemon=True)
-        self._pubsub = redis.Redis.from_url(redis_url).pubsub(ignore_subscribe_messages=True)
-        self._pubsub.psubscribe("fd:telem:*")
-        self.latencies_ns: list[int] = []
-        self.count = 0
-        self._running = True
-
-    def run(self) -> None:
-        while self._running:
-            message = self._pubsub.get_message(timeout=0.1)
-            if message is None or message["type"] != "pmessage":
-                continue
-            now = time.time_ns()
-            self.count += 1
-            data = message["data"]
-            start = data.find(b'"sentNs":')
-            if start >= 0:
-                end = data.find(b",", start)
-                self.latencies_ns.append(now - int(data[start + 9 : end]))
-
-    def stop(self) -> None:
-        self._running = False
-        self.join(2)
-        self._pubsub.close()
 
 
 class CommandProbe:
@@ -159,7 +127,7 @@ def run_one(n: int, seconds: float, redis_url: str, database_url: str, log_dir: 
     env = bridge_env(os.environ, redis_url, database_url)
     bridge = start_bridge(env, log_dir / f"bridge-{n}.log", client)
     try:
-        sub = TelemetrySubscriber(redis_url)
+        sub = TelemetryProbe(redis_url)
         sub.start()
         cpu = CpuMeter(bridge.pid).start()
         argv = [sys.executable, "bench/load_telemetry.py", "-n", str(n), "--seconds", str(seconds)]
@@ -207,9 +175,9 @@ def run_one(n: int, seconds: float, redis_url: str, database_url: str, log_dir: 
         "dropped_counters": dropped,
         "ingest_rate": round(sub.count / busy_s, 1),
         "bridge_cpu_pct": round(cpu.percent, 1),
-        "p50_ms": round(ms(sub.latencies_ns, 0.50), 2),
-        "p99_ms": round(ms(sub.latencies_ns, 0.99), 2),
-        "max_ms": round(ms(sub.latencies_ns, 1.0), 2),
+        "p50_ms": round(ms(sub.latencies, 0.50), 2),
+        "p99_ms": round(ms(sub.latencies, 0.99), 2),
+        "max_ms": round(ms(sub.latencies, 1.0), 2),
         "commands": len(probe.to_agent_ns),
         "command_failures": probe.failures,
         "cmd_to_agent_p50_ms": round(ms(probe.to_agent_ns, 0.50), 2),

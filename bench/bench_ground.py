@@ -48,6 +48,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import (
     ROOT,
     CpuMeter,
+    TelemetryProbe,
     bridge_env,
     create_user,
     free_port,
@@ -189,37 +190,6 @@ class CommandProber(threading.Thread):
 # -- where the time goes: publish -> Redis for a few drones (this process) ---------------------------
 
 
-class RedisProbe(threading.Thread):
-    """Subscribes to the telemetry channels of drones ``load0000``-``load0009`` only (50 msg/s, so
-    the probe costs next to nothing) and records publish -> Redis subscriber latency: the bridge's
-    share of the end-to-end figure."""
-
-    def __init__(self, redis_url: str):
-        import redis
-
-        super().__init__(daemon=True)
-        self._pubsub = redis.Redis.from_url(redis_url).pubsub(ignore_subscribe_messages=True)
-        self._pubsub.psubscribe(f"fd:telem:{PREFIX}000?")
-        self.latencies: array[int] = array("q")
-        self._running = True
-
-    def run(self) -> None:
-        while self._running:
-            message = self._pubsub.get_message(timeout=0.1)
-            if message is None or message["type"] != "pmessage":
-                continue
-            now = time.time_ns()
-            data = message["data"]
-            start = data.find(b'"sentNs":')
-            if start >= 0:
-                self.latencies.append(now - int(data[start + 9 : data.find(b",", start)]))
-
-    def stop(self) -> None:
-        self._running = False
-        self.join(2)
-        self._pubsub.close()
-
-
 # -- one run ----------------------------------------------------------------------------------------
 
 
@@ -265,7 +235,7 @@ class Measured:
     meters: dict[str, CpuMeter] = field(default_factory=dict)
     machine_cpu: float = float("nan")
     prober: CommandProber | None = None
-    probe: RedisProbe | None = None
+    probe: TelemetryProbe | None = None
 
 
 class Clients:
@@ -307,7 +277,8 @@ def _load_argv(n: int, seconds: float, env: dict[str, str]) -> list[str]:
 def _measure(n: int, setup: Setup, env: dict[str, str], api_port: int, pids: dict[str, int]) -> Measured:
     """Publish, probe and meter while the bridge, daphne and the clients run."""
     args, got = setup.args, Measured()
-    got.probe = RedisProbe(setup.redis_url)
+    # Only drones load0000-load0009 (50 msg/s: next to nothing): the bridge's share of the latency.
+    got.probe = TelemetryProbe(setup.redis_url, f"fd:telem:{PREFIX}000?")
     got.probe.start()
     gen = subprocess.Popen(
         _load_argv(n, args.seconds, env), cwd=ROOT, env=env, stdout=subprocess.PIPE, text=True

@@ -10,10 +10,12 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+import threading
 import time
 import urllib.parse
 import urllib.request
 import uuid
+from array import array
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import IO, Any
@@ -26,9 +28,22 @@ if str(ROOT) not in sys.path:
 
 from tests.isolation import free_port  # noqa: E402
 
-__all__ = ["ROOT", "Child", "CpuMeter", "bridge_env", "create_user", "free_port", "migrate",
-           "percentile", "redis_server_pid", "start_bridge", "start_daphne", "start_gunicorn",
-           "wait_redis_key"]  # fmt: skip
+__all__ = [
+    "ROOT",
+    "Child",
+    "CpuMeter",
+    "TelemetryProbe",
+    "bridge_env",
+    "create_user",
+    "free_port",
+    "migrate",
+    "percentile",
+    "redis_server_pid",
+    "start_bridge",
+    "start_daphne",
+    "start_gunicorn",
+    "wait_redis_key",
+]  # fmt: skip
 
 PYTHON = sys.executable
 
@@ -160,6 +175,38 @@ def _start_web(
                 server.stop()
                 raise RuntimeError(f"{argv[2]} did not start; see {log_path}") from None
             time.sleep(0.2)
+
+
+class TelemetryProbe(threading.Thread):
+    """Subscribes to the per-drone telemetry channels matching ``pattern`` and records, for each
+    message, the publish -> Redis subscriber latency from the publisher's ``sentNs`` stamp."""
+
+    def __init__(self, redis_url: str, pattern: str = "fd:telem:*"):
+        import redis
+
+        super().__init__(daemon=True)
+        self._pubsub = redis.Redis.from_url(redis_url).pubsub(ignore_subscribe_messages=True)
+        self._pubsub.psubscribe(pattern)
+        self.latencies: array[int] = array("q")
+        self.count = 0
+        self._running = True
+
+    def run(self) -> None:
+        while self._running:
+            message = self._pubsub.get_message(timeout=0.1)
+            if message is None or message["type"] != "pmessage":
+                continue
+            now = time.time_ns()
+            self.count += 1
+            data = message["data"]
+            start = data.find(b'"sentNs":')
+            if start >= 0:
+                self.latencies.append(now - int(data[start + 9 : data.find(b",", start)]))
+
+    def stop(self) -> None:
+        self._running = False
+        self.join(2)
+        self._pubsub.close()
 
 
 class CpuMeter:

@@ -60,14 +60,7 @@ class LiveClient:
 
     # Called by the hub's reader, in the event loop; nothing here awaits.
     def telemetry(self, drone_id: str, raw: str) -> None:
-        due = self.stream.offer_telemetry(drone_id, raw)
-        handle = self._flush_handle
-        if handle is None or due < handle.when():
-            # Earlier than the timer (set for a rate-limited drone, say): move it forward.
-            if handle is not None:
-                handle.cancel()
-            if not self._closed:
-                self._flush_handle = self.hub.loop.call_at(due, self._flush)
+        self._flush_by(self.stream.offer_telemetry(drone_id, raw))
 
     def event(self, raw: str) -> None:
         self.stream.offer_event(raw)
@@ -80,16 +73,22 @@ class LiveClient:
         self.stream.offer_control(text)
         self._wake.set()
 
-    def _schedule(self) -> None:
-        due = self.stream.next_flush_at()
-        if due is not None and not self._closed:
-            self._flush_handle = self.hub.loop.call_at(due, self._flush)
+    def _flush_by(self, due: float) -> None:
+        """Have the flush timer fire at ``due`` at the latest: a timer set later (for a
+        rate-limited drone, say) is moved forward."""
+        handle = self._flush_handle
+        if self._closed or (handle is not None and handle.when() <= due):
+            return
+        if handle is not None:
+            handle.cancel()
+        self._flush_handle = self.hub.loop.call_at(due, self._flush)
 
     def _flush(self) -> None:
         self._flush_handle = None
         if self.stream.flush(self.hub.loop.time()):
             self._wake.set()
-        self._schedule()
+        if (due := self.stream.next_flush_at()) is not None:
+            self._flush_by(due)
 
     def _overflow(self) -> None:
         if not self._closed:

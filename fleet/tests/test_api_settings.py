@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.support.settings import run_with_settings
+
 _PRINT = (
     "from django.conf import settings as s; "
     "print(s.REST_FRAMEWORK['DEFAULT_THROTTLE_RATES']['drone-commands'], s.FLEETDECK_CMD_WAIT_MAX_S)"
@@ -15,16 +14,7 @@ _PRINT = (
 
 
 def _settings(tmp_path: Path, **env: str) -> subprocess.CompletedProcess[str]:
-    base = {k: v for k, v in os.environ.items() if not k.startswith("FLEETDECK_CMD")}
-    return subprocess.run(
-        [sys.executable, "-c", _PRINT],
-        env={**base, "DJANGO_SETTINGS_MODULE": "webapp.settings", "FLEETDECK_VAR_DIR": str(tmp_path), **env},
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+    return run_with_settings(_PRINT, tmp_path, env, inherit=lambda name: not name.startswith("FLEETDECK_CMD"))
 
 
 def test_api_command_throttle_defaults_to_30_per_second(tmp_path: Path) -> None:

@@ -5,12 +5,11 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.support.settings import run_with_settings
 
 _PRINT = (
     "import json; from django.conf import settings as s; db = s.DATABASES['default']; "
@@ -21,17 +20,8 @@ _PRINT = (
 _CONTROLLED = {"DATABASE_URL", "REDIS_URL", "DEBUG", "SECRET_KEY", "DATABASE_POOL", "DATABASE_CONN_MAX_AGE"}
 
 
-def _settings(env: dict[str, str], tmp_path: Path) -> subprocess.CompletedProcess[str]:
-    base = {k: v for k, v in os.environ.items() if k not in _CONTROLLED}
-    return subprocess.run(
-        [sys.executable, "-c", _PRINT],
-        env={**base, "DJANGO_SETTINGS_MODULE": "webapp.settings", "FLEETDECK_VAR_DIR": str(tmp_path), **env},
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+def _settings(env: dict[str, str], tmp_path: Path, code: str = _PRINT) -> subprocess.CompletedProcess[str]:
+    return run_with_settings(code, tmp_path, env, inherit=lambda name: name not in _CONTROLLED, timeout_s=120)
 
 
 def test_a_fresh_checkout_uses_sqlite_under_var(tmp_path: Path) -> None:
@@ -101,12 +91,7 @@ def test_a_pooled_postgresql_connection_is_shared_by_request_threads(tmp_path: P
     """Twelve 'requests' in threads of their own reuse at most the pool's connections."""
     url = os.environ.get("FLEETDECK_TEST_POSTGRES_URL", "postgres://postgres@127.0.0.1:5432/test")
     env = {"DATABASE_URL": url, "DATABASE_POOL": "1", "DATABASE_POOL_MAX_SIZE": "4"}
-    base = {k: v for k, v in os.environ.items() if k not in _CONTROLLED}
-    result = subprocess.run(
-        [sys.executable, "-c", _POOLED_QUERIES],
-        env={**base, "DJANGO_SETTINGS_MODULE": "webapp.settings", "FLEETDECK_VAR_DIR": str(tmp_path), **env},
-        cwd=ROOT, capture_output=True, text=True, timeout=120, check=False,
-    )  # fmt: skip
+    result = _settings(env, tmp_path, _POOLED_QUERIES)
     if result.returncode != 0 and "Connection refused" in result.stderr:
         pytest.skip(f"no PostgreSQL at {url} (set FLEETDECK_TEST_POSTGRES_URL)")
     assert result.returncode == 0, result.stderr
