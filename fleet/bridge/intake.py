@@ -1,9 +1,9 @@
 """Decoding of raw ROS 2 payloads into validated messages, with a fast path for telemetry.
 
-Full validation with ``agent.protocol`` (jsonschema) costs about 410 us per telemetry message on
-this machine: 2 s of CPU a second at the 5,000 msg/s target. Telemetry is therefore checked by
+Full validation with ``agent.protocol`` (jsonschema) costs about 130 us per telemetry message on
+this machine: two thirds of a core at the 5,000 msg/s target. Telemetry is therefore checked by
 :func:`telemetry_problem`, a hand-written check of exactly the rules of
-``schemas.TELEMETRY_SCHEMA`` (about 10 us). It only ever *accepts* on its own: a message it refuses
+``schemas.TELEMETRY_SCHEMA`` (about 9 us; ``bench/bench_intake.py`` prints both). It only ever *accepts* on its own: a message it refuses
 is handed to the full validator, whose field-level errors are what gets logged, so the schema stays
 the single truth for what is wrong (and a fast path stricter than the schema would still let a
 valid message through). Status and sensor messages (a few per second) always get full validation.

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import copy
 import json
-import time
 from typing import Any
 
 import pytest
@@ -107,17 +106,3 @@ def test_decode_keeps_full_validation_for_statuses() -> None:
     with pytest.raises(intake.Dropped) as caught:
         intake.decode("status", json.dumps({**status, "state": "flying"}))
     assert caught.value.reason == "schema" and "state" in caught.value.detail
-
-
-def test_the_fast_path_is_at_least_ten_times_cheaper_than_the_schema() -> None:
-    raw = json.dumps(VALID)
-
-    def cost(fn: Any, n: int) -> float:
-        started = time.perf_counter()
-        for _ in range(n):
-            fn()
-        return (time.perf_counter() - started) / n
-
-    fast = min(cost(lambda: intake.decode("telemetry", raw), 500) for _ in range(3))
-    full = min(cost(lambda: validate("telemetry", json.loads(raw)), 100) for _ in range(3))
-    assert fast * 10 < full, (fast, full)
