@@ -58,15 +58,18 @@ from common import (
     start_bridge,
     start_daphne,
     start_gunicorn,
+    wake_up_lateness,
 )
 
 PREFIX = "load"
 #: Run the web server and the bridge as deployed (docs/deployment.md), not as a laptop run: DEBUG off
-#: (no per-query bookkeeping, no debug pages), quiet logs, and persistent database connections for
-#: the bridge only (under ASGI each request has a thread of its own: Django says not to).
+#: (no per-query bookkeeping, no debug pages), quiet logs, and persistent database connections
+#: where threads live long (PERSISTENT_DB).
 DEPLOYED = {"DEBUG": "0", "SECRET_KEY": "bench-only-" + os.urandom(16).hex(), "ALLOWED_HOSTS": "127.0.0.1",
             "LOG_LEVEL": "WARNING"}  # fmt: skip
-BRIDGE_DEPLOYED = {"DATABASE_CONN_MAX_AGE": "60"}
+#: For processes whose threads live long (the bridge, gunicorn's gthread workers; not daphne, whose
+#: requests each get a thread of their own): keep each thread's database connection.
+PERSISTENT_DB = {"DATABASE_CONN_MAX_AGE": "60"}
 CMD_DRONE = f"{PREFIX}0000"
 
 
@@ -313,10 +316,11 @@ def _measure(n: int, setup: Setup, env: dict[str, str], api_port: int, pids: dic
 def run_one(n: int, setup: Setup) -> dict[str, Any]:
     import redis
 
+    idle_lateness = wake_up_lateness()  # before anything of this row runs
     client = redis.Redis.from_url(setup.redis_url, decode_responses=True)
     _clear(client)
     env = {**bridge_env(os.environ, setup.redis_url, setup.database_url), **DEPLOYED}
-    bridge = start_bridge({**env, **BRIDGE_DEPLOYED}, setup.work / f"bridge-{n}.log", client)
+    bridge = start_bridge({**env, **PERSISTENT_DB}, setup.work / f"bridge-{n}.log", client)
     port = free_port("tcp")
     daphne = api_server = clients = None
     try:
@@ -325,8 +329,11 @@ def run_one(n: int, setup: Setup) -> dict[str, Any]:
         api_port = port
         if setup.args.api_server != "same":
             api_port = free_port("tcp")
-            start_api = start_gunicorn if setup.args.api_server == "gunicorn" else start_daphne
-            api_server = start_api(env, api_port, setup.work / f"api-{n}.log")
+            log_path = setup.work / f"api-{n}.log"
+            if setup.args.api_server == "gunicorn":
+                api_server = start_gunicorn({**env, **PERSISTENT_DB}, api_port, log_path)
+            else:
+                api_server = start_daphne(env, api_port, log_path)
             pids["api"] = api_server.pid
         clients = Clients(port, setup.token, setup.args.clients)
         clients.wait_ready()
@@ -346,7 +353,7 @@ def run_one(n: int, setup: Setup) -> dict[str, Any]:
             if web is not None:
                 web.stop()
         bridge.stop()
-    return summarise(n, setup.args, got)
+    return {**summarise(n, setup.args, got), "idle_wake_up_late_ms": idle_lateness}
 
 
 def summarise(n: int, args: argparse.Namespace, got: Measured) -> dict[str, Any]:
@@ -439,8 +446,10 @@ def _steady(latencies: array[int], sent_at: array[int], warm_up_s: float) -> dic
 def _line(row: dict[str, Any]) -> str:
     cpu = row["cpu_pct"]
     api_cpu = f"API server {cpu['api']}% " if "api" in cpu else ""
+    idle = row["idle_wake_up_late_ms"]
     return (
-        f"N={row['drones']:>4} load={row['load_avg_1m']:<5} published={row['published']} "
+        f"N={row['drones']:>4} load={row['load_avg_1m']:<5} idle wake-up late p99/p99.9/max="
+        f"{idle['p99']}/{idle['p99.9']}/{idle['max']} ms | published={row['published']} "
         f"bridge rx/wr={row['bridge_received']}/{row['bridge_written']} drops={row['bridge_dropped'] or 0} | "
         f"ws delivered/coalesced/lost={row['ws_delivered']}/{row['ws_coalesced']}/{row['ws_lost']} "
         f"(of {row['ws_samples_expected']}) dropped={row['ws_dropped_notices']} | "

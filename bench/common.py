@@ -43,6 +43,7 @@ __all__ = [
     "start_daphne",
     "start_gunicorn",
     "wait_redis_key",
+    "wake_up_lateness",
 ]  # fmt: skip
 
 PYTHON = sys.executable
@@ -54,6 +55,21 @@ def percentile(values: Iterable[float], q: float) -> float:
     if not ordered:
         return float("nan")
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def wake_up_lateness(seconds: float = 2.0, sleep_s: float = 0.001) -> dict[str, float]:
+    """How late a thread sleeping ``sleep_s`` wakes up, over ``seconds`` (ms: p50, p99, p99.9,
+    max). Measured with nothing else of the benchmark running, it is the machine's own floor: on a
+    shared virtual machine the vCPU is sometimes not scheduled for tens of ms, and every latency
+    figure of the run includes such pauses. Without it a slow run cannot be told from slow code."""
+    late: list[float] = []
+    end = time.perf_counter() + seconds
+    while (started := time.perf_counter()) < end:
+        time.sleep(sleep_s)
+        late.append((time.perf_counter() - started - sleep_s) * 1000)
+    return {f"p{q * 100:g}": round(percentile(late, q), 2) for q in (0.5, 0.99, 0.999)} | {
+        "max": round(max(late), 2)
+    }
 
 
 def bridge_env(base_env: Mapping[str, str], redis_url: str, database_url: str) -> dict[str, str]:

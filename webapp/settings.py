@@ -136,17 +136,6 @@ CHANNEL_LAYERS = {
     },
 }
 
-# Caches: the API's command throttle counts there, so several web processes must share one: Redis
-# whenever REDIS_URL is given (a deployment, ./fleetdeck run), process memory otherwise (tests).
-if env_str("REDIS_URL", ""):
-    CACHES = {
-        "default": {
-            "BACKEND": "django.core.cache.backends.redis.RedisCache",
-            "LOCATION": REDIS_URL,
-            "KEY_PREFIX": "fd-cache",
-        }
-    }
-
 # Live push (fleet.live): per websocket client, at most FLEETDECK_WS_MAX_RATE_HZ telemetry frames a
 # second per drone, batches at least FLEETDECK_WS_MIN_GAP_MS apart, at most FLEETDECK_WS_MAX_BACKLOG
 # telemetry frames waiting (then the oldest is dropped and counted) and FLEETDECK_WS_MAX_EVENTS

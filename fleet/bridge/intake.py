@@ -3,11 +3,12 @@
 Full validation with ``agent.protocol`` (jsonschema) costs about 130 us per telemetry message on
 this machine: two thirds of a core at the 5,000 msg/s target. Telemetry is therefore checked by
 :func:`telemetry_problem`, a hand-written check of exactly the rules of
-``schemas.TELEMETRY_SCHEMA`` (about 9 us; ``bench/bench_intake.py`` prints both). It only ever *accepts* on its own: a message it refuses
-is handed to the full validator, whose field-level errors are what gets logged, so the schema stays
-the single truth for what is wrong (and a fast path stricter than the schema would still let a
-valid message through). Status and sensor messages (a few per second) always get full validation.
-``fleet/tests/test_intake.py`` checks that both agree on a corpus of broken messages.
+``schemas.TELEMETRY_SCHEMA`` (about 9 us; ``bench/bench_intake.py`` prints both). It only ever
+*accepts* on its own: a message it refuses is handed to the full validator, whose field-level
+errors are what gets logged, so the schema stays the single truth for what is wrong (and a fast
+path stricter than the schema would still let a valid message through). Status and sensor
+messages (a few per second) always get full validation. ``fleet/tests/test_intake.py`` checks
+that both agree on a corpus of broken messages.
 """
 
 from __future__ import annotations

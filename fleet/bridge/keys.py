@@ -37,3 +37,8 @@ def cmd_reply(cmd_id: str) -> str:
 
 def reply(request_id: str) -> str:
     return f"{PREFIX}reply:{request_id}"
+
+
+def throttle(ident: str) -> str:
+    """The API's command throttle: one sorted set of request times per user (fleet/api/throttling.py)."""
+    return f"{PREFIX}throttle:cmd:{ident}"

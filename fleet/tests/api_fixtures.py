@@ -10,7 +10,6 @@ from typing import Any
 import pytest
 import redis
 from django.contrib.auth import get_user_model
-from django.core.cache import cache
 from rest_framework.authtoken.models import Token
 from rest_framework.test import APIClient
 
@@ -31,11 +30,7 @@ def fleet_redis(redis_url: str, settings: Any) -> Iterator[redis.Redis]:
         if names:
             client.delete(*names)
 
-    clear()
-    # The throttle's history lives in the cache: a private in-memory one, so that clearing it can
-    # never flush a Redis database that REDIS_URL may point at outside the tests.
-    settings.CACHES = {"default": {"BACKEND": "django.core.cache.backends.locmem.LocMemCache"}}
-    cache.clear()
+    clear()  # the command throttle's windows too (keys.throttle)
     yield client
     clear()
     client.close()

@@ -3,11 +3,13 @@ source, waiting for a status, throttling."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
 import pytest
 import redis
+from django.contrib.auth import get_user_model
 from rest_framework.test import APIClient
 
 from fleet.api.throttling import CommandRateThrottle
@@ -255,9 +257,33 @@ def test_a_user_cannot_pose_as_the_mission_holding_the_drone(operator: APIClient
     assert "missionId" in response.json()["errors"]
 
 
-def test_the_throttle_keeps_one_cache_connection_for_the_process(settings: Any) -> None:
-    first, second = CommandRateThrottle(), CommandRateThrottle()
-    assert first.cache is second.cache  # not one per request, as Django's per-context caches are
-    locmem = "django.core.cache.backends.locmem.LocMemCache"
-    settings.CACHES = {"default": {"BACKEND": locmem, "LOCATION": "another"}}
-    assert CommandRateThrottle().cache is not first.cache  # a new backend is picked up
+def test_the_throttle_window_is_shared_by_every_web_process(
+    operator: APIClient, ready: FleetSeed, monkeypatch: Any
+) -> None:
+    monkeypatch.setattr(CommandRateThrottle, "THROTTLE_RATES", {"drone-commands": "3/minute"})
+    assert _post(operator, ARM).status_code == 200
+    user_id = get_user_model().objects.get(username="operator").pk
+    window = keys.throttle(f"user:{user_id}")
+    assert ready.redis.zcard(window) == 1  # in Redis, where every web process looks
+    now_ms = int(ready.redis.time()[0] * 1000)
+    ready.redis.zadd(window, {"other-process-1": now_ms, "other-process-2": now_ms})  # as another would
+    throttled = _post(operator, ARM)
+    assert throttled.status_code == 429
+    assert 1 <= int(throttled["Retry-After"]) <= 60
+    assert len(pushed_commands(ready.redis)) == 1
+
+
+def test_the_throttle_window_slides(operator: APIClient, ready: FleetSeed, monkeypatch: Any) -> None:
+    monkeypatch.setattr(CommandRateThrottle, "THROTTLE_RATES", {"drone-commands": "2/second"})
+    assert [_post(operator, ARM).status_code for _ in range(3)] == [200, 200, 429]
+    time.sleep(1.1)  # both entries are older than the window now
+    assert _post(operator, ARM).status_code == 200
+
+
+def test_the_throttle_without_redis_is_503_not_a_free_pass(
+    operator: APIClient, ready: FleetSeed, settings: Any, free_port: Any
+) -> None:
+    settings.REDIS_URL = f"redis://127.0.0.1:{free_port('tcp')}/0"
+    response = _post(operator, ARM)
+    assert response.status_code == 503
+    assert response.json()["code"] == "live_state_unavailable"

@@ -116,3 +116,37 @@ def test_a_session_command_without_csrf_token_is_refused(
 def test_the_schema_and_docs_are_public(client: Any) -> None:
     assert client.get("/api/schema").status_code == 200
     assert client.get("/api/docs").status_code == 200
+
+
+def _token_client(user: Any) -> APIClient:
+    from rest_framework.authtoken.models import Token
+
+    client = APIClient()
+    client.credentials(HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=user).key}")
+    return client
+
+
+@pytest.mark.django_db
+def test_an_inactive_users_token_is_refused_with_401(make_user: Callable[..., Any], fleet_redis: Any) -> None:
+    from accounts.roles import Role
+
+    user = make_user("gone-token", Role.OPERATOR)
+    user.is_active = False
+    user.save()
+    response = _token_client(user).get("/api/drones")
+    assert response.status_code == 401
+    assert "inactive" in response.json()["detail"]
+
+
+@pytest.mark.django_db
+def test_a_token_user_in_several_role_groups_has_the_highest(
+    make_user: Callable[..., Any], ready: FleetSeed
+) -> None:
+    from django.contrib.auth.models import Group
+
+    from accounts.roles import Role
+
+    user = make_user("viewer-and-operator", Role.VIEWER)
+    user.groups.add(Group.objects.get(name=Role.OPERATOR.value))
+    response = _token_client(user).post("/api/drones/drone01/cmd", ENDPOINTS["cmd"].body, format="json")
+    assert response.status_code == 200, response.content
