@@ -48,6 +48,12 @@ class TimestampSkew(MessageRejected):
     code = "timestamp_skew"
 
 
+class FleetFull(MessageRejected):
+    """A message from a drone never seen, when the ground already keeps ``max_drones`` drones."""
+
+    code = "fleet_full"
+
+
 class CommandNotAdmitted(FleetDomainError):
     """The ground will not send this command to this drone now."""
 

@@ -66,6 +66,10 @@ class FleetSettings:
     max_clock_skew_ms: int = 30_000
     #: Not in Table 4.8: how often the bridge runs the drone and sensor monitors (seed §4.2.7).
     monitor_period_ms: int = 500
+    #: Not in Table 4.8: the most drones the ground station keeps. A message from a new drone
+    #: beyond it is dropped (``dropped.<kind>.fleet_full``): anyone who can publish on the topics
+    #: could otherwise register drones by the million and exhaust the bridge's memory and Redis.
+    max_drones: int = 10_000
 
     def __post_init__(self) -> None:
         if not 0 <= self.battery_critical <= self.battery_low <= 1:
@@ -124,6 +128,7 @@ class FleetSettings:
             monitor_period_ms=env.integer(
                 "FLEETDECK_MONITOR_PERIOD_MS", defaults.monitor_period_ms, minimum=1
             ),
+            max_drones=env.integer("FLEETDECK_MAX_DRONES", defaults.max_drones, minimum=1),
         )
 
 

@@ -27,7 +27,7 @@ from fleet.domain.drone import (
     derive_state,
     is_airborne,
 )
-from fleet.domain.errors import DroneNotFound, TimestampSkew
+from fleet.domain.errors import DroneNotFound, FleetFull, TimestampSkew
 from fleet.domain.events import (
     CommandSent,
     CommandSource,
@@ -216,6 +216,12 @@ class StatusUpdater:
         events: list[Event] = []
         drone = self.drones.get(drone_id)
         if drone is None:
+            if len(self.drones) >= self.settings.max_drones:
+                raise FleetFull(
+                    f"{drone_id}: not registered, the ground station already keeps "
+                    f"{self.settings.max_drones} drones (FLEETDECK_MAX_DRONES)",
+                    drone_id=drone_id,
+                )
             drone = self.drones[drone_id] = Drone(drone_id, registered_ms=now)
             drone.revision += 1
             events.append(Registered(drone_id, now))

@@ -38,6 +38,7 @@ def test_every_setting_is_read_from_its_environment_variable() -> None:
             "FLEETDECK_MISSION_RETURN_ON_CRITICAL_BATTERY": "false",
             "FLEETDECK_MAX_CLOCK_SKEW_MS": "0",
             "FLEETDECK_MONITOR_PERIOD_MS": "100",
+            "FLEETDECK_MAX_DRONES": "50",
         }
     )
     assert settings == FleetSettings(
@@ -55,6 +56,7 @@ def test_every_setting_is_read_from_its_environment_variable() -> None:
         return_on_critical_battery=False,
         max_clock_skew_ms=0,
         monitor_period_ms=100,
+        max_drones=50,
     )
 
 
@@ -78,6 +80,8 @@ def test_empty_variables_mean_the_default() -> None:
         ("FLEETDECK_DRONE_TIMEOUT_MS", "0", "at least 1"),
         ("FLEETDECK_SENSOR_TIMEOUT_TEMPERATURE_MS", "-1", "at least 0"),
         ("FLEETDECK_BATTERY_LOW", "15%", "between 0 and 1"),
+        ("FLEETDECK_MAX_DRONES", "0", "at least 1"),
+        ("FLEETDECK_MAX_DRONES", "1e4", "an integer"),
         ("FLEETDECK_BATTERY_CRITICAL", "1.5", "between 0 and 1"),
         ("FLEETDECK_BATTERY_CRITICAL", "nan", "between 0 and 1"),
         ("FLEETDECK_MISSION_RETURN_ON_CRITICAL_BATTERY", "ture", "a boolean"),

@@ -6,7 +6,7 @@ import pytest
 
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.drone import DroneState
-from fleet.domain.errors import MessageRejected, TimestampSkew
+from fleet.domain.errors import FleetFull, MessageRejected, TimestampSkew
 from fleet.domain.events import LogLine, Reconnected, Registered, StateChanged
 from fleet.domain.tests.factories import (
     command_status,
@@ -125,6 +125,23 @@ def test_a_timestamp_far_from_the_ground_clock_is_rejected_with_a_typed_error(
     assert caught.value.code == "timestamp_skew"
     assert caught.value.to_dict()["droneId"] == "drone01"
     assert updater.drones == {}  # nothing registered from a rejected message
+
+
+def test_a_new_drone_beyond_the_limit_is_rejected_and_the_known_ones_carry_on() -> None:
+    updater, clock = make_updater(max_drones=2)
+    updater.apply_telemetry(telemetry(clock, "drone01"))
+    updater.apply_sensor(sensor(clock, drone_id="drone02"))
+    for apply, msg in [
+        (updater.apply_telemetry, telemetry(clock, "drone03")),
+        (updater.apply_status, system_status(clock, "connect", drone_id="drone03")),
+        (updater.apply_sensor, sensor(clock, drone_id="drone03")),
+    ]:
+        with pytest.raises(FleetFull, match=r"drone03: not registered, .* already keeps 2 drones") as caught:
+            apply(msg)
+        assert isinstance(caught.value, MessageRejected) and caught.value.code == "fleet_full"
+    assert sorted(updater.drones) == ["drone01", "drone02"]  # nothing of drone03 kept
+    events = updater.apply_telemetry(telemetry(clock, "drone02", armed=True))
+    assert updater.drones["drone02"].telemetry["armed"] is True and "Registered" not in kinds(events)
 
 
 def test_statuses_and_sensor_readings_are_checked_for_clock_skew_too() -> None:
