@@ -148,6 +148,9 @@ FLEETDECK_WS_MAX_RATE_HZ = env_float("FLEETDECK_WS_MAX_RATE_HZ", 10.0, minimum=0
 FLEETDECK_WS_MIN_GAP_MS = env_float("FLEETDECK_WS_MIN_GAP_MS", 20.0, minimum=0.0, maximum=10_000.0)
 FLEETDECK_WS_MAX_BACKLOG = env_int("FLEETDECK_WS_MAX_BACKLOG", 50, minimum=1)
 FLEETDECK_WS_MAX_EVENTS = env_int("FLEETDECK_WS_MAX_EVENTS", 10_000, minimum=1)
+# How often an open websocket's access is checked again (fleet/live/auth.py: reauthorise): at most
+# this long does a revoked token, deactivated user or withdrawn role keep the live stream.
+FLEETDECK_WS_AUTH_RECHECK_S = env_float("FLEETDECK_WS_AUTH_RECHECK_S", 30.0, minimum=0.1, maximum=3600.0)
 
 CELERY_BROKER_URL = env_str("CELERY_BROKER_URL", REDIS_URL)
 CELERY_RESULT_BACKEND = env_str("CELERY_RESULT_BACKEND", REDIS_URL)

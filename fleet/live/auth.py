@@ -1,19 +1,26 @@
-"""Who may open ``/ws/fleet``: a logged-in user (session cookie) or an API client with its token,
-holding the viewer role or a higher one (accounts.roles).
+"""Who may open ``/ws/fleet``, and keep it open: a logged-in user (session cookie) or an API client
+with its token, holding the viewer role or a higher one (accounts.roles).
 
 API clients give the token as the ``token`` query parameter or, better (query strings end up in
 proxy logs), as a ``token.<key>`` entry of ``Sec-WebSocket-Protocol`` next to ``fleetdeck``, the
 subprotocol the server answers with. A token that is given but unknown is refused even when a
 session cookie comes along: the client asked to be that token's owner.
+
+A websocket lives for hours, so the verdict is asked again while it is open (:func:`reauthorise`,
+from the database as it is then): a deleted token, a deactivated user, a session that was logged
+out (or whose password changed) and a withdrawn role each end the stream.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from importlib import import_module
+from types import SimpleNamespace
 from typing import Any
 from urllib.parse import parse_qs
 
 from channels.db import database_sync_to_async
+from django.conf import settings
 
 from accounts.roles import Role, has_role
 
@@ -57,12 +64,35 @@ def _user_of_token(key: str) -> Any:
     return token.user if token is not None else None
 
 
+def _user_of_session(scope: dict[str, Any]) -> Any:
+    """The session's user as the session store says now, not as it was at the handshake (the
+    scope's session object keeps what it read then). Django's own check, password hash included."""
+    from django.contrib import auth
+
+    session = scope.get("session")
+    if session is None or session.session_key is None:
+        return None
+    fresh = import_module(settings.SESSION_ENGINE).SessionStore(session.session_key)
+    return auth.get_user(SimpleNamespace(session=fresh))
+
+
+def _verdict(user: Any, via_token: bool) -> Verdict:
+    if user is None or not user.is_authenticated or not user.is_active:
+        return Verdict(None, CLOSE_UNAUTHENTICATED, via_token)
+    if not has_role(user, Role.VIEWER):
+        return Verdict(user, CLOSE_FORBIDDEN, via_token)
+    return Verdict(user, None, via_token)
+
+
 @database_sync_to_async
 def authorise(scope: dict[str, Any]) -> Verdict:
+    """At the handshake: the token's user, or the user Channels' AuthMiddleware put in the scope."""
     key = token_from_scope(scope)
-    user = _user_of_token(key) if key else scope.get("user")
-    if user is None or not user.is_authenticated or not user.is_active:
-        return Verdict(None, CLOSE_UNAUTHENTICATED, key is not None)
-    if not has_role(user, Role.VIEWER):
-        return Verdict(user, CLOSE_FORBIDDEN, key is not None)
-    return Verdict(user, None, key is not None)
+    return _verdict(_user_of_token(key) if key else scope.get("user"), key is not None)
+
+
+@database_sync_to_async
+def reauthorise(scope: dict[str, Any]) -> Verdict:
+    """While the socket is open: the same rules, on the token or session as stored now."""
+    key = token_from_scope(scope)
+    return _verdict(_user_of_token(key) if key else _user_of_session(scope), key is not None)

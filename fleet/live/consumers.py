@@ -9,7 +9,9 @@ Frames sent to the client (JSON text):
 - ``{"type": "dropped", "count": n, "total": N}``: telemetry samples lost because this client was slow;
 - ``{"type": "live", "ok": false|true}``: the ground lost / regained its Redis subscription.
 Close codes: 4401 not authenticated, 4403 no viewer role, 4008 too slow (events piled up), 1011 Redis
-unavailable. The client sends nothing; whatever it sends is ignored.
+unavailable. 4401 and 4403 also come later, when a check every ``FLEETDECK_WS_AUTH_RECHECK_S``
+finds the token deleted, the user deactivated or logged out, or the role withdrawn. The client
+sends nothing; whatever it sends is ignored.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from typing import Any
 from channels.generic.websocket import AsyncWebsocketConsumer
 from django.conf import settings
 
-from fleet.live.auth import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE, authorise, chosen_subprotocol
+from fleet.live.auth import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE, authorise, chosen_subprotocol, reauthorise
 from fleet.live.coalesce import LiveLimits
 from fleet.live.hub import LiveClient, LiveUnavailable, hub_for
 
@@ -43,6 +45,7 @@ class FleetConsumer(AsyncWebsocketConsumer):
     channel_layer_alias = "fleetdeck-live-has-no-channel-layer"
 
     live: LiveClient | None = None
+    _rechecks: asyncio.Task[None] | None = None
 
     async def connect(self) -> None:
         verdict = await authorise(self.scope)
@@ -56,6 +59,24 @@ class FleetConsumer(AsyncWebsocketConsumer):
         except LiveUnavailable as exc:
             log.error("refusing a websocket: %s", exc)
             await self.close(code=CLOSE_UNAVAILABLE)
+            return
+        self._rechecks = asyncio.get_running_loop().create_task(self._recheck_access(verdict.user))
+
+    async def _recheck_access(self, user: Any) -> None:
+        """Close the stream once its client may no longer have it. When the database cannot be
+        asked, the stream stays (operators keep their live view through a database hiccup) and
+        the next check tries again."""
+        while True:
+            await asyncio.sleep(settings.FLEETDECK_WS_AUTH_RECHECK_S)
+            try:
+                verdict = await reauthorise(self.scope)
+            except Exception:
+                log.warning("could not recheck the access of %s's websocket", user, exc_info=True)
+                continue
+            if verdict.close_code is not None:
+                log.info("closing the websocket of %s (%d): access withdrawn", user, verdict.close_code)
+                await self.close(code=verdict.close_code)
+                return
 
     async def _send_text(self, text: str) -> None:
         await self.send(text_data=text)
@@ -64,6 +85,8 @@ class FleetConsumer(AsyncWebsocketConsumer):
         asyncio.get_running_loop().create_task(self.close(code=CLOSE_TOO_SLOW))
 
     async def disconnect(self, code: int) -> None:
+        if self._rechecks is not None:
+            self._rechecks.cancel()
         if self.live is not None:
             live, self.live = self.live, None
             await live.hub.detach(live)

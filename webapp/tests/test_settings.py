@@ -17,7 +17,8 @@ _PRINT = (
     " 'layer': s.CHANNEL_LAYERS['default']['CONFIG']['hosts'], 'broker': s.CELERY_BROKER_URL,"
     " 'debug': s.DEBUG}))"
 )
-_CONTROLLED = {"DATABASE_URL", "REDIS_URL", "DEBUG", "SECRET_KEY", "DATABASE_POOL", "DATABASE_CONN_MAX_AGE"}
+_CONTROLLED = {"DATABASE_URL", "REDIS_URL", "DEBUG", "SECRET_KEY", "DATABASE_POOL", "DATABASE_CONN_MAX_AGE",
+               "FLEETDECK_WS_AUTH_RECHECK_S"}  # fmt: skip
 
 
 def _settings(env: dict[str, str], tmp_path: Path, code: str = _PRINT) -> subprocess.CompletedProcess[str]:
@@ -53,6 +54,13 @@ def test_production_without_a_secret_key_refuses_to_start(tmp_path: Path) -> Non
     result = _settings({"DEBUG": "false"}, tmp_path)
     assert result.returncode != 0
     assert "SECRET_KEY must be set when DEBUG is off" in result.stderr
+
+
+@pytest.mark.parametrize("value", ["0", "soon", "7200"])
+def test_a_bad_websocket_recheck_period_is_refused_by_name(tmp_path: Path, value: str) -> None:
+    result = _settings({"FLEETDECK_WS_AUTH_RECHECK_S": value}, tmp_path)
+    assert result.returncode != 0
+    assert f"FLEETDECK_WS_AUTH_RECHECK_S={value!r}" in result.stderr
 
 
 def test_a_bad_debug_value_is_refused_by_name(tmp_path: Path) -> None:

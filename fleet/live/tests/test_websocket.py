@@ -14,6 +14,7 @@ import pytest
 import redis
 import redis.asyncio as aioredis
 from asgiref.sync import async_to_sync
+from channels.db import database_sync_to_async
 from channels.testing import WebsocketCommunicator
 from django.contrib.auth import get_user_model
 from django.test import Client
@@ -183,6 +184,93 @@ def test_an_api_client_without_origin_connects_with_its_token(live_redis: str, u
         comm = communicator(f"/ws/fleet?token={token.key}", origin=None)
         assert (await comm.connect(timeout=5))[0]
         assert json.loads(await comm.receive_from(timeout=5))["type"] == "snapshot"
+        await comm.disconnect()
+
+    run(scenario)
+
+
+# -- access withdrawn while the socket is open --------------------------------------------------------
+
+
+async def closed_later(comm: WebsocketCommunicator, timeout_s: float = 5.0) -> int:
+    """The close code the server sends after the stream has started (frames before it skipped)."""
+    deadline = time.monotonic() + timeout_s
+    while (left := deadline - time.monotonic()) > 0:
+        message = await comm.receive_output(timeout=left)
+        if message["type"] == "websocket.close":
+            await comm.send_input({"type": "websocket.disconnect", "code": message["code"]})
+            await comm.wait(timeout=5)
+            return message["code"]
+    raise AssertionError(f"not closed within {timeout_s}s")
+
+
+def _withdrawn(user: Any, how: str) -> None:
+    from django.contrib.sessions.models import Session
+
+    if how == "token deleted":
+        Token.objects.filter(user=user).delete()
+    elif how == "user deactivated":
+        get_user_model().objects.filter(pk=user.pk).update(is_active=False)
+    elif how == "role withdrawn":
+        user.groups.clear()
+    elif how == "logged out":
+        Session.objects.all().delete()
+
+
+#: (how the client authenticated, what is withdrawn, the close code it gets)
+WITHDRAWALS = [
+    ("token", "token deleted", 4401),
+    ("token", "user deactivated", 4401),
+    ("token", "role withdrawn", 4403),
+    ("session", "logged out", 4401),
+    ("session", "user deactivated", 4401),
+    ("session", "role withdrawn", 4403),
+]
+
+
+@pytest.mark.parametrize("case", WITHDRAWALS, ids=[f"{a}-{h}" for a, h, _ in WITHDRAWALS])
+def test_an_open_stream_ends_when_its_access_is_withdrawn(
+    live_redis: str, user_with: Callable, settings: Any, case: tuple[str, str, int]
+) -> None:
+    auth, how, code = case
+    settings.FLEETDECK_WS_AUTH_RECHECK_S = 0.1
+    user = user_with(Role.VIEWER)
+    if auth == "token":
+        comm = communicator(f"/ws/fleet?token={Token.objects.create(user=user).key}")
+    else:
+        comm = communicator(headers=[session_cookie(user)])
+
+    async def scenario() -> None:
+        assert (await comm.connect(timeout=5))[0]
+        assert json.loads(await comm.receive_from(timeout=5))["type"] == "snapshot"
+        await asyncio.sleep(0.35)  # a few checks pass while access holds
+        assert await comm.receive_nothing(timeout=0.05)
+        await database_sync_to_async(_withdrawn)(user, how)
+        assert await closed_later(comm) == code
+
+    run(scenario)
+
+
+@pytest.mark.parametrize("auth", ["token", "session"])
+def test_a_stream_whose_access_holds_stays_open_through_the_checks(
+    live_redis: str, user_with: Callable, settings: Any, auth: str
+) -> None:
+    settings.FLEETDECK_WS_AUTH_RECHECK_S = 0.05
+    user = user_with(Role.VIEWER)
+    headers = [session_cookie(user)] if auth == "session" else None
+    path = f"/ws/fleet?token={Token.objects.create(user=user).key}" if auth == "token" else "/ws/fleet"
+    drone = new_id()
+
+    async def scenario() -> None:
+        comm = communicator(path, headers=headers)
+        assert (await comm.connect(timeout=5))[0]
+        assert json.loads(await comm.receive_from(timeout=5))["type"] == "snapshot"
+        await asyncio.sleep(0.5)  # ten checks
+        pub = aioredis.Redis.from_url(live_redis)
+        await pub.publish(keys.TELEMETRY_BATCH, batch.encode([(drone, telemetry(drone, 1))]))
+        frames = await frames_until(comm, lambda f: any(x["type"] == "telemetry" for x in f))
+        assert frames[-1]["drones"][drone]["seq"] == 1
+        await pub.aclose()
         await comm.disconnect()
 
     run(scenario)
