@@ -129,7 +129,7 @@ class FleetClient:
         require_bridge: bool = False,
     ) -> str:
         """Validate, admit and queue a command for the bridge; returns its ``cmdId``. With
-        ``reply``, the bridge also RPUSHes every status about it to ``keys.cmd_reply(cmdId)``.
+        ``reply``, the bridge also RPUSHes every status about it to ``keys.cmd_reply(droneId, cmdId)``.
         Raises ``ProtocolError`` (400), then with ``require_bridge`` ``BridgeNotRunning`` (503),
         then ``DroneNotFound`` (404), ``DroneConflict`` (409)."""
         codec.validate_command(body, body_only=True)
@@ -159,7 +159,7 @@ class FleetClient:
         envelope["reply"] = True
         pipe = self.redis.pipeline(transaction=False)
         # A cmdId used again (a client's retry) must not find the earlier command's statuses.
-        pipe.delete(keys.cmd_reply(cmd_id))
+        pipe.delete(keys.cmd_reply(drone_id, cmd_id))
         pipe.lpush(keys.COMMANDS, json.dumps(envelope))
         pipe.execute()
         return cmd_id
@@ -187,7 +187,7 @@ class FleetClient:
         self.send_command(
             drone_id, {**body, "cmdId": cmd_id}, source, reply=True, require_bridge=require_bridge
         )
-        reply = keys.cmd_reply(cmd_id)
+        reply = keys.cmd_reply(drone_id, cmd_id)
         deadline = time.monotonic() + timeout_s
         while (raw := self._pop(reply, deadline)) is not None:
             status = json.loads(raw)

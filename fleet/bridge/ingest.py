@@ -2,7 +2,7 @@
 
 ROS 2 callbacks, the command pump and the monitor only queue work here; this thread decodes each
 message, applies it, and turns what changed into writes: the drone's telemetry and record to Redis,
-every event to ``fd:events`` (and command statuses to ``fd:cmd:<cmdId>``, and to the command's
+every event to ``fd:events`` (and command statuses to ``fd:cmd:<droneId>:<cmdId>``, and to the command's
 reply list when its sender waits), log lines and telemetry history to the database, mission-end
 requests to the mission side's hook.
 """
@@ -52,6 +52,14 @@ _WAKE = ("wake",)
 MAX_WAITED = 10_000
 
 
+def _command_name(message: Any) -> tuple[str, str] | None:
+    """(droneId, cmdId) of a command message as it came, or None when it lacks either."""
+    if not isinstance(message, dict):
+        return None
+    drone_id, cmd_id = message.get("droneId"), message.get("cmdId")
+    return (drone_id, cmd_id) if isinstance(drone_id, str) and isinstance(cmd_id, str) else None
+
+
 def source_from_dict(data: Any) -> CommandSource:
     """The ``source`` of a queued command, as the fleet client writes it."""
     if not isinstance(data, dict) or not isinstance(data.get("name"), str):
@@ -88,8 +96,9 @@ class Ingest:
         #: Commands and mission requests: handled before the next queued message, so that an
         #: operator's command never waits behind a backlog of telemetry.
         self._urgent: collections.deque[tuple[Any, ...]] = collections.deque()
-        #: cmdIds whose statuses also go to their reply list (``keys.cmd_reply``), oldest first.
-        self._waited: collections.OrderedDict[str, None] = collections.OrderedDict()
+        #: (droneId, cmdId) of commands whose statuses also go to their reply list
+        #: (``keys.cmd_reply``), oldest first.
+        self._waited: collections.OrderedDict[tuple[str, str], None] = collections.OrderedDict()
         self._written: dict[str, int] = {}
         self._last_history: dict[str, int] = {}
         self._drops = RateLimitedLog(log)
@@ -243,18 +252,20 @@ class Ingest:
 
     def _on_command(self, payload: Any) -> None:
         message = payload.get("message") if isinstance(payload, dict) else None
-        cmd_id = message.get("cmdId") if isinstance(message, dict) else None
-        if isinstance(cmd_id, str) and payload.get("reply") is True:
-            self._waited[cmd_id] = None
+        name = _command_name(message)
+        if name is not None and payload.get("reply") is True:
+            self._waited[name] = None
             if len(self._waited) > MAX_WAITED:
-                forgotten, _ = self._waited.popitem(last=False)
-                self._drop("command", "wait_forgotten", f"{forgotten}: statuses no longer to its reply list")
+                (drone_id, cmd_id), _ = self._waited.popitem(last=False)
+                self._drop(
+                    "command", "wait_forgotten", f"{cmd_id}: statuses no longer to its reply list", drone_id
+                )
         try:
             message = codec.validate_command(message)
             source = source_from_dict(payload.get("source"))
         except (codec.ProtocolError, ValueError) as exc:
             self._drop("command", "invalid", str(exc)[:300])
-            self._fail_command(cmd_id, message, f"invalid command: {exc}")
+            self._fail_command(message, f"invalid command: {exc}")
             return
         self._send(message, source)
 
@@ -264,36 +275,37 @@ class Ingest:
             events = self.updater.record_command(message, source)
         except FleetDomainError as exc:
             self._drop("command", exc.code, exc.detail, drone_id)
-            self._fail_command(message.get("cmdId"), message, exc.detail)
+            self._fail_command(message, exc.detail)
             return
         self._publish_command(codec.encode(message))
         self._counters.incr("sent.command")
         self._after((drone_id,), events, (str(source.kind), source.name, source.mission_id))
 
-    def _fail_command(self, cmd_id: Any, message: Any, reason: str) -> None:
+    def _fail_command(self, message: Any, reason: str) -> None:
         """Tell a waiter on the command that the bridge did not send it."""
-        if not isinstance(cmd_id, str):
-            return
-        body = message if isinstance(message, dict) else {}
+        name = _command_name(message)
+        if name is None:
+            return  # nobody can be waiting for a command without a drone and a cmdId
+        drone_id, cmd_id = name
         status = {
-            "droneId": body.get("droneId"),
+            "droneId": drone_id,
             "timestamp": codec.now_ms(),
-            "command": body.get("cmd"),
+            "command": message.get("cmd"),
             "cmdId": cmd_id,
             "state": "failure",
             "reason": reason,
             "terminal": True,
             "notSent": True,
         }
-        self._command_status(cmd_id, dumps(status), terminal=True)
+        self._command_status(drone_id, cmd_id, dumps(status), terminal=True)
 
-    def _command_status(self, cmd_id: str, status: str, *, terminal: bool) -> None:
+    def _command_status(self, drone_id: str, cmd_id: str, status: str, *, terminal: bool) -> None:
         """A status about a command: on its channel, and on its reply list when its sender waits."""
-        self._redis.put_publish(keys.cmd_channel(cmd_id), status)
-        if cmd_id in self._waited:
-            self._redis.put_reply(keys.cmd_reply(cmd_id), status)
+        self._redis.put_publish(keys.cmd_channel(drone_id, cmd_id), status)
+        if (drone_id, cmd_id) in self._waited:
+            self._redis.put_reply(keys.cmd_reply(drone_id, cmd_id), status)
             if terminal:
-                del self._waited[cmd_id]
+                del self._waited[drone_id, cmd_id]
 
     def _on_request(self, payload: Any) -> None:
         """Mission assignment requests of the fleet client: assign or release, answered on the
@@ -350,7 +362,7 @@ class Ingest:
             if event.cmd_id is not None:
                 body = dict(status) if status is not None else {"droneId": event.drone_id}
                 body["terminal"] = event.terminal
-                self._command_status(event.cmd_id, dumps(body), terminal=event.terminal)
+                self._command_status(event.drone_id, event.cmd_id, dumps(body), terminal=event.terminal)
         elif isinstance(event, MissionEndRequested):
             self._hooks.submit(event)
         elif isinstance(event, CriticalBatteryReturn):

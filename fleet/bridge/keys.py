@@ -26,13 +26,18 @@ def telem_channel(drone_id: str) -> str:
     return f"{PREFIX}telem:{drone_id}"
 
 
-def cmd_channel(cmd_id: str) -> str:
-    return f"{PREFIX}cmd:{cmd_id}"
+# A command is named by its drone and its cmdId: clients choose cmdIds (often counters from 1),
+# so two clients commanding two drones must never read each other's statuses. Drone ids hold no
+# ":" (schemas.DRONE_ID_PATTERN), so the drone is always the first segment.
 
 
-def cmd_reply(cmd_id: str) -> str:
+def cmd_channel(drone_id: str, cmd_id: str) -> str:
+    return f"{PREFIX}cmd:{drone_id}:{cmd_id}"
+
+
+def cmd_reply(drone_id: str, cmd_id: str) -> str:
     """The list where the bridge RPUSHes a command's statuses when its sender asked to wait."""
-    return f"{PREFIX}cmdreply:{cmd_id}"
+    return f"{PREFIX}cmdreply:{drone_id}:{cmd_id}"
 
 
 def reply(request_id: str) -> str:

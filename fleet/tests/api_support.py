@@ -4,7 +4,7 @@ Drone state is seeded as the bridge seeds it: the real status updater applies sc
 messages stamped with the wall clock, and the bridge's own :class:`RedisWriter` writes the records
 and telemetry under the contract's keys into the real Redis of the ``redis_url`` fixture. A test
 that needs the bridge's answer to a command plays the bridge: :class:`FakeBridgeEnd` pops the
-command list and publishes statuses on ``fd:cmd:<cmdId>`` (and its reply list) as the bridge would.
+command list and publishes statuses on ``fd:cmd:<droneId>:<cmdId>`` (and its reply list) as the bridge would.
 """
 
 from __future__ import annotations
@@ -121,7 +121,7 @@ class FleetSeed:
 
 class FakeBridgeEnd:
     """The bridge's command end, played by the test: takes the next command the client pushed and
-    answers it on ``fd:cmd:<cmdId>`` (and on its reply list when the sender waits) with the given
+    answers it on ``fd:cmd:<droneId>:<cmdId>`` (and on its reply list when the sender waits) with the given
     statuses (``state``, ``terminal``) pairs."""
 
     def __init__(self, client: redis.Redis):
@@ -147,9 +147,9 @@ class FakeBridgeEnd:
                     "state": state,
                     "terminal": terminal,
                 }
-                self.redis.publish(keys.cmd_channel(message["cmdId"]), json.dumps(status))
+                self.redis.publish(keys.cmd_channel(message["droneId"], message["cmdId"]), json.dumps(status))
                 if item.get("reply") is True:
-                    self.redis.rpush(keys.cmd_reply(message["cmdId"]), json.dumps(status))
+                    self.redis.rpush(keys.cmd_reply(message["droneId"], message["cmdId"]), json.dumps(status))
 
         self._thread = threading.Thread(target=run, daemon=True)
         self._thread.start()

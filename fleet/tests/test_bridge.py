@@ -4,8 +4,10 @@ like a drone, observed through real Redis and its SQLite file."""
 from __future__ import annotations
 
 import json
+import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 import redis
@@ -217,6 +219,44 @@ def test_send_and_wait_returns_the_first_and_the_terminal_status(
         assert failed is not None and (failed["state"], failed["reason"]) == ("failure", "disarmed")
     finally:
         drone_node.on_command = None
+
+
+def test_two_clients_with_the_same_cmd_id_for_two_drones_each_get_their_own_statuses(
+    drone_node: DroneNode, client: FleetClient, rdb
+) -> None:
+    # Integrators number their commands from 1: the statuses of drone A's "1" must never answer B's.
+    for drone_id in ("same01", "same02"):
+        drone_node.publish("telem", messages.telemetry(drone_id))
+        wait_record(rdb, drone_id, lambda r: r["state"] == "ready", "ready")
+
+    def answer(command: dict) -> None:
+        drone_id, cmd_id = command["droneId"], command["cmdId"]
+        if drone_id == "same01":
+            time.sleep(0.3)  # the other drone answers first, on the same cmdId
+            success = messages.status(drone_id, command="arm", cmdId=cmd_id, state="success")
+            drone_node.publish("status", success)
+        elif drone_id == "same02":
+            failure = messages.status(drone_id, command="arm", cmdId=cmd_id, state="failure", reason="no gps")
+            drone_node.publish("status", failure)
+
+    drone_node.on_command = answer
+    results: dict[str, Any] = {}
+
+    def send(drone_id: str) -> None:
+        body = {"mode": "action", "cmd": "arm", "cmdId": "1"}
+        results[drone_id] = client.send_and_wait(drone_id, body, ALICE, until="end", timeout_s=10)
+
+    try:
+        threads = [threading.Thread(target=send, args=(d,)) for d in ("same01", "same02")]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join(15)
+    finally:
+        drone_node.on_command = None
+    first, second = results["same01"][1], results["same02"][1]
+    assert (first["droneId"], first["state"]) == ("same01", "success")
+    assert (second["droneId"], second["state"], second["reason"]) == ("same02", "failure", "no gps")
 
 
 def test_a_mission_drone_in_error_fires_the_mission_end_hook(

@@ -127,7 +127,7 @@ def test_send_and_wait_returns_the_statuses_from_the_reply_list_in_order(client:
     cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "end", 5)
     bridge.join()
     assert (status["state"], status["terminal"], status["cmdId"]) == ("finish", True, cmd_id)
-    assert client.redis.lrange(keys.cmd_reply(cmd_id), 0, -1) == []  # "start" was read first
+    assert client.redis.lrange(keys.cmd_reply("d1", cmd_id), 0, -1) == []  # "start" was read first
     bridge.answer([("start", False), ("finish", True)])
     cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "start", 5)
     bridge.join()
@@ -139,7 +139,7 @@ def test_a_reused_cmd_id_never_returns_the_earlier_commands_statuses(client: Fle
 
     _store(client, _ready("d1"), received_ms=codec.now_ms())
     stale = json.dumps({"state": "success", "terminal": True, "cmdId": "again"})
-    client.redis.rpush(keys.cmd_reply("again"), stale)  # left by a first command with this cmdId
+    client.redis.rpush(keys.cmd_reply("d1", "again"), stale)  # left by a first command with this cmdId
     body = {"mode": "action", "cmd": "arm", "cmdId": "again"}
     assert client.send_and_wait("d1", body, ALICE, "start", 1) == ("again", None)  # no bridge: nothing new
 
