@@ -4,6 +4,10 @@ Rows are queued by the ingest thread and bulk-inserted every ``flush_ms`` (or so
 waiting), so neither the ROS 2 callbacks nor the status updater ever wait for the database. A
 failed insert is logged and its rows counted as dropped: the bridge keeps running on a locked or
 unreachable database.
+
+The same thread keeps the history within its retention (fleet/retention.py): every
+``purge_period_s`` it deletes expired samples, one chunk after each batch of inserts until none is
+left, so a purge of months of history never holds the inserts back for long.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from typing import Any
 
 from django.db import DatabaseError, close_old_connections, connection
 
+from fleet import retention
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.models import EventLog, TelemetrySample
 
@@ -34,9 +39,19 @@ def ms_to_datetime(ms: int) -> datetime:
 
 
 class DbWriter:
-    def __init__(self, counters: Counters, flush_ms: int = 1000):
+    def __init__(
+        self,
+        counters: Counters,
+        flush_ms: int = 1000,
+        retention_days: int = retention.DEFAULT_RETENTION_DAYS,
+        purge_period_s: float = 3600.0,
+    ):
         self._counters = counters
         self._period_s = flush_ms / 1000
+        self._retention_days = retention_days
+        self._purge_period_s = purge_period_s
+        self._next_purge = time.monotonic()  # a first pass at start: the bridge may have been down
+        self._purged_in_pass = 0
         self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._errors = RateLimitedLog(log)
         self._thread = threading.Thread(target=self._run, name="db-writer", daemon=True)
@@ -89,6 +104,8 @@ class DbWriter:
                             self._add(item, samples, logs)
                 self._insert(EventLog, logs, "event_log")
                 self._insert(TelemetrySample, samples, "telemetry_history")
+                if not stop and time.monotonic() >= self._next_purge:
+                    self._purge_chunk()
         finally:
             connection.close()
 
@@ -103,6 +120,30 @@ class DbWriter:
             )
         else:
             logs.append(EventLog(**item[1]))
+
+    def _purge_chunk(self) -> None:
+        """One chunk of expired history; the next pass waits a period once nothing is left."""
+        close_old_connections()
+        try:
+            deleted = retention.purge_chunk(self._retention_days)
+        except DatabaseError as exc:
+            self._counters.incr("errors.telemetry_purge")
+            self._errors.log(logging.ERROR, "purge", f"could not delete expired telemetry history: {exc}")
+            connection.close()
+            self._next_purge = time.monotonic() + self._purge_period_s
+            return
+        if deleted:
+            self._counters.incr("purged.telemetry_history", deleted)
+            self._purged_in_pass += deleted
+        if deleted < retention.PURGE_CHUNK:
+            if self._purged_in_pass:
+                log.info(
+                    "deleted %d telemetry samples older than %d days",
+                    self._purged_in_pass,
+                    self._retention_days,
+                )
+            self._purged_in_pass = 0
+            self._next_purge = time.monotonic() + self._purge_period_s
 
     def _insert(self, model: type[Any], rows: list[Any], name: str) -> None:
         if not rows:

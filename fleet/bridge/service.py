@@ -83,7 +83,7 @@ class Bridge:
         hook = load_hook(cfg.mission_end_hook)
 
         self.redis_writer = RedisWriter(writer_conn, self.counters)
-        self.db_writer = DbWriter(self.counters, cfg.db_flush_ms)
+        self.db_writer = DbWriter(self.counters, cfg.db_flush_ms, cfg.retention_days, cfg.purge_period_s)
         self.hooks = HookRunner(hook)
         self.updater = StatusUpdater(fleet)
         self.ingest = Ingest(

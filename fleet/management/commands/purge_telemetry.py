@@ -1,15 +1,16 @@
-"""``manage.py purge_telemetry``: delete telemetry history older than the retention period."""
+"""``manage.py purge_telemetry``: delete telemetry history older than the retention period, now.
+
+The running bridge already does this every ``FLEETDECK_TELEMETRY_PURGE_PERIOD_S``; this is for a
+database whose bridge is stopped, or a shorter retention applied at once (``--days``).
+"""
 
 from __future__ import annotations
 
-from datetime import timedelta
 from typing import Any
 
 from django.core.management.base import BaseCommand, CommandParser
-from django.utils import timezone
 
-from fleet.models import TelemetrySample
-from webapp.env import env_int
+from fleet import retention
 
 
 class Command(BaseCommand):
@@ -22,18 +23,12 @@ class Command(BaseCommand):
     def handle(self, *args: Any, **options: Any) -> None:
         days = options["days"]
         if days is None:
-            days = env_int("FLEETDECK_TELEMETRY_RETENTION_DAYS", 30, minimum=1)
+            days = retention.retention_days()
         if days < 1:
             self.stderr.write("--days must be at least 1")
             raise SystemExit(2)
-        cutoff = timezone.now() - timedelta(days=days)
-        old = TelemetrySample.objects.filter(timestamp__lt=cutoff)
+        before = f"older than {days} days (before {retention.cutoff(days):%Y-%m-%d %H:%M})"
         if options["dry_run"]:
-            self.stdout.write(
-                f"{old.count()} telemetry samples older than {days} days (before {cutoff:%Y-%m-%d %H:%M})"
-            )
+            self.stdout.write(f"{retention.expired(days)} telemetry samples {before}")
             return
-        deleted, _ = old.delete()
-        self.stdout.write(
-            f"deleted {deleted} telemetry samples older than {days} days (before {cutoff:%Y-%m-%d %H:%M})"
-        )
+        self.stdout.write(f"deleted {retention.purge(days)} telemetry samples {before}")
