@@ -52,6 +52,7 @@ _ERRORS: dict[str, type[errors.FleetDomainError]] = {
         errors.DroneAssignedToMission,
         errors.DroneNotInMission,
         errors.DroneNotAssignable,
+        errors.DroneNotForgettable,
     )
 }
 
@@ -151,8 +152,7 @@ class FleetClient:
         cmd_id = body.get("cmdId") or uuid.uuid4().hex
         message = {**body, "droneId": drone_id, "timestamp": now, "cmdId": cmd_id}
         codec.validate_command(message)
-        source_body = {"kind": str(source.kind), "name": source.name, "missionId": source.mission_id}
-        envelope: dict[str, Any] = {"message": message, "source": source_body}
+        envelope: dict[str, Any] = {"message": message, "source": _source_body(source)}
         if not reply:
             self.redis.lpush(keys.COMMANDS, json.dumps(envelope))
             return cmd_id
@@ -199,19 +199,29 @@ class FleetClient:
 
     def assign_mission(self, drone_id: str, mission_id: str, timeout_s: float = 5.0) -> None:
         """Give the drone to a mission (raises ``DroneNotFound`` / ``DroneNotAssignable``)."""
-        self._request("assign", drone_id, mission_id, timeout_s)
+        self._request("assign", drone_id, {"missionId": mission_id}, timeout_s)
 
     def release_mission(self, drone_id: str, mission_id: str, timeout_s: float = 5.0) -> None:
         """The mission gives the drone back (raises ``DroneNotInMission``)."""
-        self._request("release", drone_id, mission_id, timeout_s)
+        self._request("release", drone_id, {"missionId": mission_id}, timeout_s)
 
-    def _request(self, op: str, drone_id: str, mission_id: str, timeout_s: float) -> None:
+    # -- the fleet -----------------------------------------------------------------------------
+
+    def forget_drone(self, drone_id: str, source: CommandSource, *, timeout_s: float = 5.0) -> None:
+        """Remove a drone that has timed out and that no mission holds (raises ``DroneNotFound``,
+        ``DroneNotForgettable``; ``BridgeNotRunning`` before asking a bridge that is not there).
+        Its next message, if one ever comes, registers it anew."""
+        if self.redis.get(keys.ALIVE) is None:
+            raise BridgeNotRunning("no heartbeat of the fleet bridge in Redis")
+        self._request("forget", drone_id, {"source": _source_body(source)}, timeout_s)
+
+    def _request(self, op: str, drone_id: str, fields: dict[str, Any], timeout_s: float) -> None:
         reply = keys.reply(uuid.uuid4().hex)
-        body = {"op": op, "droneId": drone_id, "missionId": mission_id, "reply": reply}
+        body = {"op": op, "droneId": drone_id, **fields, "reply": reply}
         self.redis.lpush(keys.REQUESTS, json.dumps(body))
         answer = self._pop(reply, time.monotonic() + timeout_s)
         if answer is None:
-            raise BridgeTimeout(f"the bridge did not answer {op} {drone_id} to {mission_id} in {timeout_s}s")
+            raise BridgeTimeout(f"the bridge did not answer {op} {drone_id} in {timeout_s}s")
         result = json.loads(answer)
         if result.get("ok"):
             return
@@ -238,3 +248,8 @@ class FleetClient:
             if message is not None and message["type"] == "message":
                 return message
         return None
+
+
+def _source_body(source: CommandSource) -> dict[str, Any]:
+    """A command source as the bridge reads it (``fleet.bridge.ingest.source_from_dict``)."""
+    return {"kind": str(source.kind), "name": source.name, "missionId": source.mission_id}

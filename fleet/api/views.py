@@ -10,8 +10,9 @@ from __future__ import annotations
 from django.http import StreamingHttpResponse
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema, extend_schema_view
-from rest_framework import viewsets
+from rest_framework import status, viewsets
 from rest_framework.decorators import action
+from rest_framework.permissions import BasePermission
 from rest_framework.request import Request
 from rest_framework.response import Response
 
@@ -19,10 +20,11 @@ from agent.protocol.schemas import DRONE_ID_CHARS, DRONE_ID_PATTERN
 from fleet.api import serializers as s
 from fleet.api.commands import command_source, submit_command
 from fleet.api.deps import get_fleet_client
+from fleet.api.forget import forget_drone
 from fleet.api.logs import log_lines
 from fleet.api.openapi import COMMAND_REF
 from fleet.api.parsers import CommandParser
-from fleet.api.permissions import IsOperator, IsViewer
+from fleet.api.permissions import IsAdmin, IsOperator, IsViewer
 from fleet.api.renderers import PlainTextRenderer
 from fleet.api.throttling import CommandRateThrottle
 from fleet.domain.drone import filter_drones
@@ -38,6 +40,7 @@ _ERROR_TEXT = {
     429: "Too many commands: see `Retry-After`.",
     503: "The fleet bridge is not running, or Redis cannot be reached.",
 }
+_NOT_FORGETTABLE = "The drone is still sending, or a mission holds it: `code` is `drone_not_forgettable`."
 _DRONE_ID = OpenApiParameter(
     "id",
     OpenApiTypes.STR,
@@ -47,10 +50,14 @@ _DRONE_ID = OpenApiParameter(
 )
 
 
-def _errors(*codes: int) -> dict[int, OpenApiResponse]:
-    """The documented error responses, JSON bodies (fleet.api.exceptions)."""
+def _errors(*codes: int, **texts: str) -> dict[int, OpenApiResponse]:
+    """The documented error responses, JSON bodies (fleet.api.exceptions); ``texts`` (``e409=...``)
+    replaces the usual description of a code."""
     return {
-        code: OpenApiResponse(s.ConflictSerializer if code == 409 else s.ErrorSerializer, _ERROR_TEXT[code])
+        code: OpenApiResponse(
+            s.ConflictSerializer if code == 409 else s.ErrorSerializer,
+            texts.get(f"e{code}", _ERROR_TEXT[code]),
+        )
         for code in codes
     }
 
@@ -86,6 +93,11 @@ class DroneViewSet(viewsets.ViewSet):
     lookup_field = "id"
     lookup_value_regex = DRONE_ID_CHARS
     permission_classes = [IsViewer]
+
+    def get_permissions(self) -> list[BasePermission]:
+        if self.action == "destroy":
+            return [IsAdmin()]
+        return super().get_permissions()
 
     def list(self, request: Request) -> Response:
         query = _query(s.DroneListQuery, request)
@@ -133,6 +145,23 @@ class DroneViewSet(viewsets.ViewSet):
             timeout_s=query["timeout"],
         )
         return Response(s.CommandAcceptedSerializer(result).data)
+
+    @extend_schema(
+        summary="Forget a drone",
+        description="Remove a drone from the ground station (admins): decommissioned and test "
+        "drones leave the fleet list and free their place under `FLEETDECK_MAX_DRONES`. Only a "
+        "drone that has timed out and that no mission holds: one still sending would register "
+        "again with its next message. Its event log stays, with a last line naming who forgot it; "
+        "if it ever sends again, it is registered anew.",
+        parameters=[_DRONE_ID],
+        responses={
+            204: OpenApiResponse(description="Forgotten."),
+            **_errors(401, 403, 404, 409, 503, e409=_NOT_FORGETTABLE),
+        },
+    )
+    def destroy(self, request: Request, id: str) -> Response:
+        forget_drone(get_fleet_client(), id, command_source(request))
+        return Response(status=status.HTTP_204_NO_CONTENT)
 
     @extend_schema(
         summary="Read the event log",

@@ -308,31 +308,50 @@ class Ingest:
                 del self._waited[drone_id, cmd_id]
 
     def _on_request(self, payload: Any) -> None:
-        """Mission assignment requests of the fleet client: assign or release, answered on the
-        request's reply list with ``{"ok": true}`` or ``{"ok": false, "error": {...}}``."""
+        """Requests of the fleet client that change the fleet: a mission's assign or release, an
+        admin's forget. Answered on the request's reply list with ``{"ok": true}`` or
+        ``{"ok": false, "error": {...}}``."""
         if not isinstance(payload, dict) or not isinstance(payload.get("reply"), str):
             self._drop("request", "invalid", repr(payload)[:300])
             return
         op, drone_id, mission_id = payload.get("op"), payload.get("droneId"), payload.get("missionId")
-        if (
-            op not in ("assign", "release")
-            or not isinstance(drone_id, str)
-            or not isinstance(mission_id, str)
-        ):
-            self._drop("request", "invalid", repr(payload)[:300])
+        try:
+            if not isinstance(drone_id, str):
+                raise ValueError("no droneId")
+            if op == "forget":
+                source = source_from_dict(payload.get("source"))
+            elif op not in ("assign", "release") or not isinstance(mission_id, str):
+                raise ValueError("not an assign, release or forget request")
+        except ValueError as exc:
+            self._drop("request", "invalid", f"{exc}: {payload!r}"[:300])
             self._redis.put_reply(
                 payload["reply"],
                 dumps({"ok": False, "error": {"code": "invalid_request", "detail": repr(payload)}}),
             )
             return
-        apply = self.updater.assign_mission if op == "assign" else self.updater.release_mission
         try:
-            events = apply(drone_id, mission_id)
+            if op == "forget":
+                events = self.updater.forget(drone_id, source)
+            elif op == "assign":
+                events = self.updater.assign_mission(drone_id, mission_id)
+            else:
+                events = self.updater.release_mission(drone_id, mission_id)
         except CommandNotAdmitted as exc:
             self._redis.put_reply(payload["reply"], dumps({"ok": False, "error": exc.to_dict()}))
             return
-        self._after((drone_id,), events, ("mission", mission_id, mission_id))
+        if op == "forget":
+            self._forget(drone_id, events, source)
+        else:
+            self._after((drone_id,), events, ("mission", mission_id, mission_id))
         self._redis.put_reply(payload["reply"], dumps({"ok": True}))
+
+    def _forget(self, drone_id: str, events: list[Event], source: CommandSource) -> None:
+        """The drone's state leaves Redis before its events go out: a client woken by
+        ``DroneForgotten`` that reads the fleet no longer finds it."""
+        self._written.pop(drone_id, None)
+        self._last_history.pop(drone_id, None)
+        self._redis.put_forget(drone_id)
+        self._after((), events, (str(source.kind), source.name, None))
 
     # -- dispatch --------------------------------------------------------------------------------
 

@@ -48,6 +48,18 @@ return n
 """
 
 
+def _segments(batch: list[tuple[Any, ...]]) -> list[list[tuple[Any, ...]]]:
+    """The batch cut around each ``forget``: a pipeline reorders its operations (SETs first), so
+    a drone forgotten and then registered again within one batch needs three writes, in order."""
+    segments: list[list[tuple[Any, ...]]] = [[]]
+    for op in batch:
+        if op[0] == "forget":
+            segments += [[op], []]
+        else:
+            segments[-1].append(op)
+    return [segment for segment in segments if segment]
+
+
 class RedisWriter:
     """Owns one Redis connection; other threads call the ``put_*`` methods (never blocking)."""
 
@@ -78,6 +90,11 @@ class RedisWriter:
     def put_alive(self, value: str, ttl_s: int) -> None:
         self._queue.put(("alive", value, ttl_s))
 
+    def put_forget(self, drone_id: str) -> None:
+        """Remove the drone's state (fleet set, record, latest telemetry) after everything queued
+        before, and before anything queued after: its next message registers it anew."""
+        self._queue.put(("forget", drone_id))
+
     def put_reply(self, key: str, payload: str) -> None:
         self._queue.put(("reply", key, payload))
 
@@ -106,7 +123,11 @@ class RedisWriter:
                 except queue.Empty:
                     break
             stop = _STOP in batch
-            self._write([op for op in batch if op is not _STOP])
+            for segment in _segments([op for op in batch if op is not _STOP]):
+                if segment[0][0] == "forget":
+                    self._forget(segment[0][1])
+                else:
+                    self._write(segment)
             if stop:
                 return
 
@@ -170,6 +191,17 @@ class RedisWriter:
         self._known.update(new)
         if telemetry:
             self._counters.incr("written.telemetry", len(telemetry))
+
+    def _forget(self, drone_id: str) -> None:
+        pipe = self._redis.pipeline(transaction=True)  # all or nothing: no half-forgotten drone
+        pipe.srem(keys.DRONES, drone_id)
+        pipe.delete(keys.record(drone_id), keys.telem(drone_id))
+        results = self._execute(pipe, 1)
+        if results is None or any(isinstance(r, Exception) for r in results):
+            self._counters.incr("dropped.redis_error")
+            self._errors.log(logging.ERROR, "forget", f"could not remove {drone_id} from Redis: {results}")
+            return
+        self._known.discard(drone_id)
 
     def _execute(self, pipe: redis.client.Pipeline, size: int) -> list[Any] | None:
         """Run the pipeline, retrying while Redis is unreachable (the bridge keeps ingesting

@@ -17,6 +17,7 @@ from fleet.domain.errors import (
     DroneInErrorState,
     DroneInManualMode,
     DroneNotAssignable,
+    DroneNotForgettable,
     DroneNotFound,
     DroneNotInMission,
     DroneTimedOut,
@@ -106,6 +107,29 @@ def check_release(drone_id: str, drone: Drone | None, mission_id: str) -> Drone:
             f"{drone.drone_id} is not assigned to mission {mission_id}",
             drone_id=drone.drone_id,
             missionId=mission_id,
+        )
+    return drone
+
+
+def check_forgettable(drone_id: str, drone: Drone | None) -> Drone:
+    """Return the drone if an admin may remove it from the ground station, else raise.
+
+    Only a drone the ground has stopped hearing from (timed out, or never heard from its agent)
+    and that no mission holds: a drone still sending would register again with its next message,
+    and a mission would lose its drone without being told."""
+    if drone is None:
+        raise DroneNotFound(f"no drone {drone_id!r} has been seen by the ground station", drone_id=drone_id)
+    if drone.mission_id is not None:
+        raise DroneNotForgettable(
+            f"{drone.drone_id} is assigned to mission {drone.mission_id}: the mission must release it first",
+            drone_id=drone.drone_id,
+            missionId=drone.mission_id,
+        )
+    if not drone.timed_out and drone.last_message_ms is not None:
+        raise DroneNotForgettable(
+            f"{drone.drone_id} is still sending: it would register again with its next message; "
+            "forget it once it has timed out",
+            drone_id=drone.drone_id,
         )
     return drone
 

@@ -106,3 +106,9 @@ class DroneNotAssignable(DroneConflict):
     """A mission asks for a drone that is unavailable or already works for another mission."""
 
     code = "drone_not_assignable"
+
+
+class DroneNotForgettable(DroneConflict):
+    """An admin asks to forget a drone that still sends, or that a mission holds."""
+
+    code = "drone_not_forgettable"

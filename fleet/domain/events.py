@@ -162,6 +162,15 @@ class CriticalBatteryReturn:
     battery: float
 
 
+@dataclass(frozen=True, slots=True)
+class DroneForgotten:
+    """An admin removed the drone from the ground station; its next message registers it anew."""
+
+    drone_id: str
+    at_ms: int
+    source: CommandSource
+
+
 Event = (
     Registered
     | Reconnected
@@ -174,6 +183,7 @@ Event = (
     | LogLine
     | MissionEndRequested
     | CriticalBatteryReturn
+    | DroneForgotten
 )
 
 

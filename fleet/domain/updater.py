@@ -14,7 +14,7 @@ from typing import Any
 
 from agent.protocol import codec, schemas
 from fleet.domain import descriptions as text
-from fleet.domain.admission import check_assignable, check_release
+from fleet.domain.admission import check_assignable, check_forgettable, check_release
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.drone import (
     BatteryLevel,
@@ -33,6 +33,7 @@ from fleet.domain.events import (
     CommandSource,
     CommandUpdate,
     CriticalBatteryReturn,
+    DroneForgotten,
     Event,
     LogLine,
     MissionChanged,
@@ -166,6 +167,19 @@ class StatusUpdater:
         drone.revision += 1
         events: list[Event] = [MissionChanged(drone_id, now, mission_id, None)]
         self._log(events, drone, now, LogLevel.INFO, f"Revoked from mission {mission_id}")
+        return events
+
+    def forget(self, drone_id: str, source: CommandSource) -> list[Event]:
+        """Remove a silent drone no mission holds (raises the conflicts of ``check_forgettable``):
+        decommissioned and test drones leave the fleet list and free their place under
+        ``max_drones``. The event log keeps its lines, the last of them naming who forgot it."""
+        now = self._now()
+        drone = check_forgettable(drone_id, self.drones.get(drone_id))
+        events: list[Event] = []
+        self._log(events, drone, now, LogLevel.INFO, f"Forgotten (by {source})", source=source)
+        events.append(DroneForgotten(drone_id, now, source))
+        del self.drones[drone_id]
+        self._sent.pop(drone_id, None)
         return events
 
     def tick(self, now: int | None = None) -> list[Event]:

@@ -16,11 +16,20 @@ from agent.protocol import validate
 from agent.protocol.schemas import MAX_MESSAGE_BYTES
 from fleet.bridge import keys
 from fleet.client import FleetClient
-from fleet.domain.errors import DroneNotAssignable
+from fleet.domain.errors import DroneNotAssignable, DroneNotForgettable, DroneNotFound
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
 from fleet.tests import hooks, messages
-from fleet.tests.support import BridgeProcess, DroneNode, Subscriber, record, wait_for, wait_record, wait_rows
+from fleet.tests.support import (
+    BridgeProcess,
+    DroneNode,
+    Subscriber,
+    db_rows,
+    record,
+    wait_for,
+    wait_record,
+    wait_rows,
+)
 
 ALICE = CommandSource(SourceKind.USER, "alice")
 
@@ -257,6 +266,36 @@ def test_two_clients_with_the_same_cmd_id_for_two_drones_each_get_their_own_stat
     first, second = results["same01"][1], results["same02"][1]
     assert (first["droneId"], first["state"]) == ("same01", "success")
     assert (second["droneId"], second["state"], second["reason"]) == ("same02", "failure", "no gps")
+
+
+def test_an_admin_forgets_a_timed_out_drone_and_its_next_message_registers_it_anew(
+    drone_node: DroneNode, client: FleetClient, rdb: redis.Redis, bridge_db: Path
+) -> None:
+    drone_node.publish("telem", messages.telemetry("gone01"))
+    wait_record(rdb, "gone01", lambda r: r["state"] == "ready", "ready")
+    with pytest.raises(DroneNotForgettable, match="still sending"):
+        client.forget_drone("gone01", ALICE)
+    wait_record(rdb, "gone01", lambda r: r["timedOut"], "timed out", 10)
+    events = Subscriber(rdb, keys.EVENTS)
+    try:
+        client.forget_drone("gone01", ALICE)
+        forgotten = events.wait(lambda e: e["event"] == "DroneForgotten", "the DroneForgotten event")
+    finally:
+        events.close()
+    assert forgotten["source"] == {"kind": "user", "name": "alice", "missionId": None}
+    assert record(rdb, "gone01") is None  # already gone when the event went out
+    assert rdb.get(keys.telem("gone01")) is None
+    assert "gone01" not in rdb.smembers(keys.DRONES)
+    assert client.drone("gone01") is None
+    with pytest.raises(DroneNotFound):
+        client.forget_drone("gone01", ALICE)
+    audit = "SELECT text, source_kind, source_name FROM fleet_eventlog WHERE drone_id = 'gone01'"
+    wait_rows(bridge_db, audit + " AND text LIKE 'Forgotten%'", count=1)
+    drone_node.publish("telem", messages.telemetry("gone01"))
+    wait_record(rdb, "gone01", lambda r: r["state"] == "ready", "registered again")
+    assert "gone01" in rdb.smembers(keys.DRONES)  # the writer knows it is new again
+    assert len(wait_rows(bridge_db, audit + " AND text = 'Registered'", count=2)) == 2
+    assert ("Forgotten (by user alice)", "user", "alice") in db_rows(bridge_db, audit)
 
 
 def test_a_mission_drone_in_error_fires_the_mission_end_hook(

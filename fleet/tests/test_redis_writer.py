@@ -108,3 +108,19 @@ def test_a_refused_telemetry_write_counts_every_message_it_carried(
     assert clean.get(keys.record("c3")) is None
     assert clean.get(keys.telem("c3")) is None
     assert clean.hget(keys.COUNTERS, "x") == "1"  # outside the script: still written
+
+
+def test_a_forget_between_two_registrations_of_one_batch_keeps_their_order(clean: redis.Redis) -> None:
+    writer = RedisWriter(clean, Counters())
+    writer.put_record("f1", '{"droneId":"f1","n":1}')
+    writer.put_telemetry("f1", telemetry("f1", 1), 1000)
+    writer.put_forget("f1")
+    writer.put_record("g2", '{"droneId":"g2"}')
+    writer.put_forget("g2")
+    writer.put_record("f1", '{"droneId":"f1","n":2}')  # it spoke again: registered anew
+    writer.start()  # everything above is one batch
+    writer.stop()
+    assert clean.smembers(keys.DRONES) == {"f1"}
+    assert json.loads(clean.get(keys.record("f1")))["n"] == 2
+    assert clean.get(keys.telem("f1")) is None  # the latest telemetry went with the first life
+    assert clean.get(keys.record("g2")) is None

@@ -6,8 +6,16 @@ import pytest
 
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.drone import DroneState
-from fleet.domain.errors import FleetFull, MessageRejected, TimestampSkew
-from fleet.domain.events import LogLine, Reconnected, Registered, StateChanged
+from fleet.domain.errors import DroneNotForgettable, DroneNotFound, FleetFull, MessageRejected, TimestampSkew
+from fleet.domain.events import (
+    CommandSource,
+    DroneForgotten,
+    LogLine,
+    Reconnected,
+    Registered,
+    SourceKind,
+    StateChanged,
+)
 from fleet.domain.tests.factories import (
     command_status,
     flying,
@@ -190,3 +198,39 @@ def test_every_drone_is_tracked_on_its_own() -> None:
     events = updater.tick(clock.advance(600))
     assert {e.drone_id for e in events} == {"drone01"}
     assert updater.drones["drone02"].state is DroneState.READY
+
+
+ADMIN = CommandSource(SourceKind.USER, "alice")
+
+
+def test_a_timed_out_drone_can_be_forgotten_and_registers_anew_with_its_next_message() -> None:
+    updater, clock = make_updater(drone_timeout_ms=1000)
+    updater.apply_telemetry(telemetry(clock))
+    updater.tick(clock.advance(2000))
+    events = updater.forget("drone01", ADMIN)
+    assert events == [
+        LogLine("drone01", clock.now, LogLevel.INFO, "Forgotten (by user alice)", ADMIN),
+        DroneForgotten("drone01", clock.now, ADMIN),
+    ]
+    assert updater.drones == {}
+    assert "Registered" in kinds(updater.apply_telemetry(telemetry(clock)))
+
+
+def test_a_drone_still_sending_or_on_a_mission_is_not_forgotten() -> None:
+    updater, clock = make_updater(drone_timeout_ms=1000)
+    updater.apply_telemetry(telemetry(clock))
+    with pytest.raises(DroneNotForgettable, match="drone01 is still sending: it would register again"):
+        updater.forget("drone01", ADMIN)
+    updater.assign_mission("drone01", "m-1")
+    updater.tick(clock.advance(2000))
+    with pytest.raises(DroneNotForgettable, match="assigned to mission m-1: the mission must release it"):
+        updater.forget("drone01", ADMIN)
+    with pytest.raises(DroneNotFound):
+        updater.forget("drone99", ADMIN)
+    assert list(updater.drones) == ["drone01"]
+
+
+def test_a_drone_known_only_from_its_sensor_can_be_forgotten() -> None:
+    updater, clock = make_updater()
+    updater.apply_sensor(sensor(clock))  # its agent never spoke
+    assert kinds(updater.forget("drone01", ADMIN))[-1] == "DroneForgotten"
