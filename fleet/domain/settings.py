@@ -4,7 +4,7 @@ The seed's example file (Example 22: critical 0.15, low 0.30, timeout 15000 ms, 
 10000 ms, no return on critical battery) disagrees with its own Table 4.8; the defaults here are the
 table's, because the table is the reference and the example is one deployment's overrides.
 
-Parsing is strict, like healthchecks' ``envbool()``: a value the parser does not understand raises
+Parsing is strict (``fleet.domain.env``): a value the parser does not understand raises
 :class:`SettingsError` naming the variable and the value instead of falling back to a default.
 Unset or empty means "use the default". Framework-free: the Django settings wrap this.
 """
@@ -16,6 +16,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+from fleet.domain.env import SettingsError, env_bool, env_fraction, env_int, env_matching
+
 PREFIX = "FLEETDECK_"
 #: ``FLEETDECK_SENSOR_TIMEOUT_<TYPE>_MS``: one variable per sensor type (seed
 #: ``fleetman.sensor.<type>.timeout``); the type is lower-cased to match the sensor messages.
@@ -24,17 +26,6 @@ SENSOR_TIMEOUT_PATTERN = re.compile(r"^FLEETDECK_SENSOR_TIMEOUT_([A-Z][A-Z0-9_]{
 # ROS 2 name rules: a node name is one token; a topic is tokens joined by "/", optionally absolute.
 _NODE_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _TOPIC_NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
-_TRUE = frozenset({"1", "true", "yes", "on"})
-_FALSE = frozenset({"0", "false", "no", "off"})
-
-
-class SettingsError(ValueError):
-    """An environment variable holds a value the ground station cannot use."""
-
-    def __init__(self, variable: str, value: str, expected: str):
-        self.variable = variable
-        self.value = value
-        super().__init__(f"environment variable {variable}={value!r} is not {expected}")
 
 
 @dataclass(frozen=True)
@@ -87,18 +78,17 @@ class FleetSettings:
     @classmethod
     def from_environ(cls, environ: Mapping[str, str]) -> FleetSettings:
         """Build the settings from ``FLEETDECK_*`` variables; raises :class:`SettingsError`."""
-        env = _Reader(environ)
         defaults = cls()
         timeouts = {
-            match.group(1).lower(): env.integer(name, 0, minimum=0)
+            match.group(1).lower(): env_int(name, 0, environ, minimum=0)
             for name in sorted(environ)
             if (match := SENSOR_TIMEOUT_PATTERN.match(name))
         }
         for name in environ:
             if name.startswith(f"{PREFIX}SENSOR_TIMEOUT_") and not SENSOR_TIMEOUT_PATTERN.match(name):
                 raise SettingsError(name, environ[name], "named FLEETDECK_SENSOR_TIMEOUT_<TYPE>_MS")
-        critical = env.fraction("FLEETDECK_BATTERY_CRITICAL", defaults.battery_critical)
-        low = env.fraction("FLEETDECK_BATTERY_LOW", defaults.battery_low)
+        critical = env_fraction("FLEETDECK_BATTERY_CRITICAL", defaults.battery_critical, environ)
+        low = env_fraction("FLEETDECK_BATTERY_LOW", defaults.battery_low, environ)
         if critical > low:
             raise SettingsError(
                 "FLEETDECK_BATTERY_CRITICAL",
@@ -106,86 +96,35 @@ class FleetSettings:
                 f"at most FLEETDECK_BATTERY_LOW ({low})",
             )
         return cls(
-            node_name=env.name("FLEETDECK_ROS_NODE", defaults.node_name, _NODE_NAME, "a ROS 2 node name"),
-            cmd_topic=env.topic("FLEETDECK_TOPIC_CMD", defaults.cmd_topic),
-            telem_topic=env.topic("FLEETDECK_TOPIC_TELEM", defaults.telem_topic),
-            status_topic=env.topic("FLEETDECK_TOPIC_STATUS", defaults.status_topic),
-            sensors_topic=env.topic("FLEETDECK_TOPIC_SENSORS", defaults.sensors_topic),
-            heartbeat_topic=env.topic("FLEETDECK_TOPIC_HEARTBEAT", defaults.heartbeat_topic),
-            heartbeat_period_ms=env.integer(
-                "FLEETDECK_HEARTBEAT_PERIOD_MS", defaults.heartbeat_period_ms, minimum=1
+            node_name=env_matching(
+                "FLEETDECK_ROS_NODE", defaults.node_name, _NODE_NAME, "a ROS 2 node name", environ
+            ),
+            cmd_topic=_topic("FLEETDECK_TOPIC_CMD", defaults.cmd_topic, environ),
+            telem_topic=_topic("FLEETDECK_TOPIC_TELEM", defaults.telem_topic, environ),
+            status_topic=_topic("FLEETDECK_TOPIC_STATUS", defaults.status_topic, environ),
+            sensors_topic=_topic("FLEETDECK_TOPIC_SENSORS", defaults.sensors_topic, environ),
+            heartbeat_topic=_topic("FLEETDECK_TOPIC_HEARTBEAT", defaults.heartbeat_topic, environ),
+            heartbeat_period_ms=env_int(
+                "FLEETDECK_HEARTBEAT_PERIOD_MS", defaults.heartbeat_period_ms, environ, minimum=1
             ),
             battery_critical=critical,
             battery_low=low,
-            drone_timeout_ms=env.integer("FLEETDECK_DRONE_TIMEOUT_MS", defaults.drone_timeout_ms, minimum=1),
+            drone_timeout_ms=env_int(
+                "FLEETDECK_DRONE_TIMEOUT_MS", defaults.drone_timeout_ms, environ, minimum=1
+            ),
             sensor_timeouts_ms=timeouts,
-            return_on_critical_battery=env.boolean(
-                "FLEETDECK_MISSION_RETURN_ON_CRITICAL_BATTERY", defaults.return_on_critical_battery
+            return_on_critical_battery=env_bool(
+                "FLEETDECK_MISSION_RETURN_ON_CRITICAL_BATTERY", defaults.return_on_critical_battery, environ
             ),
-            max_clock_skew_ms=env.integer(
-                "FLEETDECK_MAX_CLOCK_SKEW_MS", defaults.max_clock_skew_ms, minimum=0
+            max_clock_skew_ms=env_int(
+                "FLEETDECK_MAX_CLOCK_SKEW_MS", defaults.max_clock_skew_ms, environ, minimum=0
             ),
-            monitor_period_ms=env.integer(
-                "FLEETDECK_MONITOR_PERIOD_MS", defaults.monitor_period_ms, minimum=1
+            monitor_period_ms=env_int(
+                "FLEETDECK_MONITOR_PERIOD_MS", defaults.monitor_period_ms, environ, minimum=1
             ),
-            max_drones=env.integer("FLEETDECK_MAX_DRONES", defaults.max_drones, minimum=1),
+            max_drones=env_int("FLEETDECK_MAX_DRONES", defaults.max_drones, environ, minimum=1),
         )
 
 
-class _Reader:
-    """The strict per-type parsers, bound to one environment."""
-
-    def __init__(self, environ: Mapping[str, str]):
-        self._environ = environ
-
-    def _raw(self, name: str) -> str | None:
-        value = self._environ.get(name)
-        if value is None or value.strip() == "":
-            return None
-        return value.strip()
-
-    def name(self, name: str, default: str, pattern: re.Pattern[str], expected: str) -> str:
-        value = self._raw(name)
-        if value is None:
-            return default
-        if not pattern.match(value):
-            raise SettingsError(name, value, expected)
-        return value
-
-    def topic(self, name: str, default: str) -> str:
-        return self.name(name, default, _TOPIC_NAME, "a ROS 2 topic name (letters, digits, _ and /)")
-
-    def integer(self, name: str, default: int, *, minimum: int) -> int:
-        value = self._raw(name)
-        if value is None:
-            return default
-        try:
-            number = int(value, 10)
-        except ValueError:
-            raise SettingsError(name, value, "an integer") from None
-        if number < minimum:
-            raise SettingsError(name, value, f"an integer of at least {minimum}")
-        return number
-
-    def fraction(self, name: str, default: float) -> float:
-        value = self._raw(name)
-        if value is None:
-            return default
-        try:
-            number = float(value)
-        except ValueError:
-            raise SettingsError(name, value, "a number between 0 and 1") from None
-        # NaN fails both comparisons, so it is refused here too.
-        if not 0 <= number <= 1:
-            raise SettingsError(name, value, "a number between 0 and 1")
-        return number
-
-    def boolean(self, name: str, default: bool) -> bool:
-        value = self._raw(name)
-        if value is None:
-            return default
-        if value.lower() in _TRUE:
-            return True
-        if value.lower() in _FALSE:
-            return False
-        raise SettingsError(name, value, "a boolean (use 1/true/yes/on or 0/false/no/off)")
+def _topic(name: str, default: str, environ: Mapping[str, str]) -> str:
+    return env_matching(name, default, _TOPIC_NAME, "a ROS 2 topic name (letters, digits, _ and /)", environ)

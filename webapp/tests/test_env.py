@@ -49,3 +49,14 @@ def test_env_float_refuses_nan_and_garbage() -> None:
 
 def test_env_list_splits_on_commas_and_drops_blanks() -> None:
     assert env_list("HOSTS", [], {"HOSTS": "a.example, b.example,,"}) == ["a.example", "b.example"]
+
+
+def test_the_django_parsers_are_the_domain_parsers_raising_djangos_error() -> None:
+    from fleet.domain.env import SettingsError
+    from fleet.domain.env import env_int as domain_env_int
+
+    with pytest.raises(SettingsError) as domain:
+        domain_env_int("WORKERS", 1, {"WORKERS": "four"})
+    with pytest.raises(ImproperlyConfigured) as django:
+        env_int("WORKERS", 1, {"WORKERS": "four"})
+    assert str(django.value) == str(domain.value) == "environment variable WORKERS='four' is not an integer"
