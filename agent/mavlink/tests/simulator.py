@@ -3,8 +3,13 @@ process helper of tests/support, at a higher speed-up since no ROS 2 sits in bet
 
 from __future__ import annotations
 
+import os
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
+
+import yaml
 
 from agent.mavlink.vehicle import VehicleState
 from tests.support.fleet import Simulator
@@ -12,9 +17,27 @@ from tests.support.fleet import Simulator
 SPEEDUP = 10.0
 
 
+#: PX4's offboard-loss failsafe (seconds of missed setpoints, sim time) at its default, 1 s.
+PX4_OFFBOARD_LOSS_S = 1.0
+
+
 def start_simulator(autopilot: str, *, speedup: float = SPEEDUP, seed: int = 1) -> Simulator:
-    """The real simulator with one vehicle, on free loopback ports (both transports)."""
-    return Simulator([autopilot], speedup=speedup, seed=seed)
+    """The real simulator with one vehicle, on free loopback ports (both transports).
+
+    The drivers stream setpoints by the wall clock (20 Hz), the simulated PX4 counts their loss in
+    sim time: at 10x its 1 s ``COM_OF_LOSS_T`` would be 100 ms of wall time, two setpoints, and a
+    busy test machine pausing the test process that long made the vehicle fail over to Hold (CI,
+    2026-12-12). Scaled by the speed-up, the failsafe tolerates the same wall-clock gap as the real
+    autopilot does."""
+    entry = {"autopilot": autopilot}
+    if autopilot == "px4":
+        entry["params"] = {"COM_OF_LOSS_T": PX4_OFFBOARD_LOSS_S * speedup}
+    with tempfile.NamedTemporaryFile("w", suffix=".yaml", prefix="sim-", delete=False) as config:
+        yaml.safe_dump([{"simulator": entry}], config)
+    try:
+        return Simulator([autopilot], speedup=speedup, seed=seed, config=Path(config.name))
+    finally:
+        os.unlink(config.name)  # read at start-up
 
 
 def wait_for(
