@@ -25,10 +25,10 @@ def start_simulator(autopilot: str, *, speedup: float = SPEEDUP, seed: int = 1) 
     """The real simulator with one vehicle, on free loopback ports (both transports).
 
     The drivers stream setpoints by the wall clock (20 Hz), the simulated PX4 counts their loss in
-    sim time: at 10x its 1 s ``COM_OF_LOSS_T`` would be 100 ms of wall time, two setpoints, and a
-    busy test machine pausing the test process that long made the vehicle fail over to Hold (CI,
-    2026-12-12). Scaled by the speed-up, the failsafe tolerates the same wall-clock gap as the real
-    autopilot does."""
+    sim time: at 10x its 1 s ``COM_OF_LOSS_T`` (which both refuses and ends offboard control)
+    would be 100 ms of wall time, two setpoints, and a busy test machine pausing the test process
+    that long made the vehicle fail over to Hold (CI, 2026-12-12). Scaled by the speed-up, the
+    failsafe tolerates the same wall-clock gap as the real autopilot does."""
     entry = {"autopilot": autopilot}
     if autopilot == "px4":
         entry["params"] = {"COM_OF_LOSS_T": PX4_OFFBOARD_LOSS_S * speedup}

@@ -44,8 +44,6 @@ SUB_NAMES = {
     LAND: "LAND",
 }
 MANUAL_MODES = (MANUAL, ALTCTL, POSCTL, ACRO, STABILIZED)
-#: Offboard is only entered while setpoints arrive (PX4 wants > 2 Hz).
-OFFBOARD_ENTRY_S = 0.5
 FW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0 official
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
@@ -155,7 +153,9 @@ class Px4(Personality):
         if main in MANUAL_MODES and not v.rc_active:
             self.text(M.MAV_SEVERITY_CRITICAL, "Switching mode denied: no manual control input")
             return TEMPORARILY_REJECTED
-        if main == OFFBOARD and v.now - v.last_setpoint_at > OFFBOARD_ENTRY_S:
+        # Commander offers offboard only while its control signal is not lost, by the same
+        # COM_OF_LOSS_T that makes it leave offboard (PX4 v1.14 offboard_control_signal_lost).
+        if main == OFFBOARD and v.now - v.last_setpoint_at > self.params["COM_OF_LOSS_T"]:
             self.text(M.MAV_SEVERITY_CRITICAL, "Switching to Offboard is currently not possible")
             return TEMPORARILY_REJECTED
         if main == AUTO and sub not in (TAKEOFF, LOITER, RTL, LAND):
