@@ -16,6 +16,8 @@ from django.utils import timezone
 from webapp.env import env_int
 
 DEFAULT_RETENTION_DAYS = 30
+#: How often the bridge looks for expired history (and once at its start).
+DEFAULT_PURGE_PERIOD_S = 3600
 #: Rows per DELETE: short statements, so that inserts (and on SQLite the one writer lock) never
 #: wait long behind a purge of months of history.
 PURGE_CHUNK = 5_000

@@ -12,8 +12,7 @@ from rest_framework.authentication import TokenAuthentication
 from rest_framework.request import Request
 
 from agent.protocol import validate_command
-from fleet.api.exceptions import BridgeUnavailable
-from fleet.client import BridgeNotRunning, FleetClient
+from fleet.client import FleetClient
 from fleet.domain.events import CommandSource, SourceKind
 
 
@@ -39,16 +38,13 @@ def submit_command(
     """Send ``body`` to ``drone_id``; returns ``{"cmdId"}`` (and ``"status"`` when waiting).
 
     Raises ProtocolError (400) before anything else, so a malformed command is reported as such
-    even when the bridge is down; then BridgeUnavailable (503); then the client's DroneNotFound
-    (404) and DroneConflict (409).
+    even when the bridge is down; then the client's BridgeNotRunning (503, fleet.api.exceptions),
+    DroneNotFound (404) and DroneConflict (409).
     """
     validate_command(body, body_only=True)
-    try:
-        if wait is None:
-            return {"cmdId": client.send_command(drone_id, body, source, require_bridge=True)}
-        cmd_id, status = client.send_and_wait(
-            drone_id, body, source, until=wait, timeout_s=timeout_s, require_bridge=True
-        )
-    except BridgeNotRunning:
-        raise BridgeUnavailable() from None
+    if wait is None:
+        return {"cmdId": client.send_command(drone_id, body, source, require_bridge=True)}
+    cmd_id, status = client.send_and_wait(
+        drone_id, body, source, until=wait, timeout_s=timeout_s, require_bridge=True
+    )
     return {"cmdId": cmd_id, "status": status}

@@ -8,7 +8,8 @@ Every error body has the same shape, ``{"code": ..., "detail": ...}`` plus the e
 - :class:`~fleet.domain.errors.DroneNotFound` → 404, every other
   :class:`~fleet.domain.errors.DroneConflict` → 409, with the domain error's ``to_dict()`` (its
   ``code`` says why: ``drone_manual_mode``, ``drone_assigned_to_mission`` ...);
-- :class:`BridgeUnavailable` and an unreachable Redis → 503;
+- the fleet client's ``BridgeNotRunning`` (no heartbeat) and ``BridgeTimeout`` (no answer), and an
+  unreachable Redis → 503;
 - every other DRF error (401, 403, 405, 415, 429 ...) keeps its status and headers
   (``WWW-Authenticate``, ``Retry-After``) and gets the common shape.
 """
@@ -26,6 +27,7 @@ from rest_framework.response import Response
 from rest_framework.views import exception_handler
 
 from agent.protocol import ProtocolError
+from fleet.client import BridgeNotRunning, BridgeTimeout
 from fleet.domain.errors import DroneConflict, DroneNotFound
 
 
@@ -38,6 +40,13 @@ class BridgeUnavailable(APIException):
         "the fleet bridge is not running (no heartbeat in Redis): commands cannot reach the drones; "
         "start it with `manage.py fleet_bridge`"
     )
+
+
+class BridgeNotAnswering(BridgeUnavailable):
+    """The bridge was asked to change the fleet (forget a drone) and did not answer in time."""
+
+    default_code = "bridge_not_answering"
+    default_detail = "the fleet bridge did not answer in time; the change may or may not have been made"
 
 
 class LiveStateUnavailable(APIException):
@@ -79,7 +88,11 @@ def handle_exception(exc: Exception, context: dict[str, Any]) -> Response | None
         return Response(exc.to_dict(), status=status.HTTP_404_NOT_FOUND)
     if isinstance(exc, DroneConflict):
         return Response(exc.to_dict(), status=status.HTTP_409_CONFLICT)
-    if isinstance(exc, (redis.exceptions.ConnectionError, redis.exceptions.TimeoutError)):
+    if isinstance(exc, BridgeNotRunning):
+        exc = BridgeUnavailable()
+    elif isinstance(exc, BridgeTimeout):
+        exc = BridgeNotAnswering()
+    elif isinstance(exc, (redis.exceptions.ConnectionError, redis.exceptions.TimeoutError)):
         exc = LiveStateUnavailable()
     elif isinstance(exc, Http404):
         exc = NotFound()

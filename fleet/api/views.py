@@ -20,7 +20,6 @@ from agent.protocol.schemas import DRONE_ID_CHARS, DRONE_ID_PATTERN
 from fleet.api import serializers as s
 from fleet.api.commands import command_source, submit_command
 from fleet.api.deps import get_fleet_client
-from fleet.api.forget import forget_drone
 from fleet.api.logs import log_lines
 from fleet.api.openapi import COMMAND_REF
 from fleet.api.parsers import CommandParser
@@ -160,7 +159,7 @@ class DroneViewSet(viewsets.ViewSet):
         },
     )
     def destroy(self, request: Request, id: str) -> Response:
-        forget_drone(get_fleet_client(), id, command_source(request))
+        get_fleet_client().forget_drone(id, command_source(request))
         return Response(status=status.HTTP_204_NO_CONTENT)
 
     @extend_schema(

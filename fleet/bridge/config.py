@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from django.conf import settings as django_settings
 from django.core.exceptions import ImproperlyConfigured
 
+from fleet import retention
 from fleet.domain.settings import FleetSettings, SettingsError
-from fleet.retention import retention_days
 from webapp.env import env_int, env_str
 
 DEFAULT_MISSION_END_HOOK = "fleet.bridge.hooks.log_mission_end"
@@ -33,9 +33,9 @@ class BridgeConfig:
     #: How often history and log rows are bulk-inserted.
     db_flush_ms: int = 1000
     #: Telemetry history older than this is deleted by the bridge (fleet/retention.py) ...
-    retention_days: int = 30
+    retention_days: int = retention.DEFAULT_RETENTION_DAYS
     #: ... checked this often (and once at start).
-    purge_period_s: int = 3600
+    purge_period_s: int = retention.DEFAULT_PURGE_PERIOD_S
     #: DDS history depth of the telemetry subscription: one second of the 5,000 msg/s target.
     telemetry_depth: int = 5000
     #: Depth of the status and sensor subscriptions.
@@ -74,6 +74,8 @@ class BridgeConfig:
             telemetry_depth=env_int("FLEETDECK_BRIDGE_TELEMETRY_DEPTH", 5000, env, minimum=1),
             status_depth=env_int("FLEETDECK_BRIDGE_STATUS_DEPTH", 1000, env, minimum=1),
             max_backlog=env_int("FLEETDECK_BRIDGE_MAX_BACKLOG", 200_000, env, minimum=100),
-            retention_days=retention_days(env),
-            purge_period_s=env_int("FLEETDECK_TELEMETRY_PURGE_PERIOD_S", 3600, env, minimum=1),
+            retention_days=retention.retention_days(env),
+            purge_period_s=env_int(
+                "FLEETDECK_TELEMETRY_PURGE_PERIOD_S", retention.DEFAULT_PURGE_PERIOD_S, env, minimum=1
+            ),
         )

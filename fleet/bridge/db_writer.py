@@ -44,7 +44,7 @@ class DbWriter:
         counters: Counters,
         flush_ms: int = 1000,
         retention_days: int = retention.DEFAULT_RETENTION_DAYS,
-        purge_period_s: float = 3600.0,
+        purge_period_s: float = retention.DEFAULT_PURGE_PERIOD_S,
     ):
         self._counters = counters
         self._period_s = flush_ms / 1000
