@@ -150,8 +150,9 @@ class FleetClient:
             drone_timeout_ms=self.settings.drone_timeout_ms,
         )
         cmd_id = body.get("cmdId") or uuid.uuid4().hex
+        # Valid by construction: a valid body, a known drone's id, a time, a hex cmdId (the
+        # bridge validates every message it takes off the queue again before it is sent).
         message = {**body, "droneId": drone_id, "timestamp": now, "cmdId": cmd_id}
-        codec.validate_command(message)
         envelope: dict[str, Any] = {"message": message, "source": _source_body(source)}
         if not reply:
             self.redis.lpush(keys.COMMANDS, json.dumps(envelope))

@@ -11,7 +11,6 @@ from typing import Any, Literal
 from rest_framework.authentication import TokenAuthentication
 from rest_framework.request import Request
 
-from agent.protocol import validate_command
 from fleet.client import FleetClient
 from fleet.domain.events import CommandSource, SourceKind
 
@@ -37,11 +36,10 @@ def submit_command(
 ) -> dict[str, Any]:
     """Send ``body`` to ``drone_id``; returns ``{"cmdId"}`` (and ``"status"`` when waiting).
 
-    Raises ProtocolError (400) before anything else, so a malformed command is reported as such
-    even when the bridge is down; then the client's BridgeNotRunning (503, fleet.api.exceptions),
-    DroneNotFound (404) and DroneConflict (409).
+    The client raises ProtocolError (400) before anything else, so a malformed command is
+    reported as such even when the bridge is down; then BridgeNotRunning (503,
+    fleet.api.exceptions), DroneNotFound (404) and DroneConflict (409).
     """
-    validate_command(body, body_only=True)
     if wait is None:
         return {"cmdId": client.send_command(drone_id, body, source, require_bridge=True)}
     cmd_id, status = client.send_and_wait(

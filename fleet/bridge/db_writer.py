@@ -5,6 +5,15 @@ waiting), so neither the ROS 2 callbacks nor the status updater ever wait for th
 failed insert is logged and its rows counted as dropped: the bridge keeps running on a locked or
 unreachable database.
 
+The history (1,000 rows a second at 1,000 drones) is inserted with one prepared statement run by
+the driver's ``executemany`` in one transaction, its ``data`` column given the JSON text exactly as
+the drone sent it (the intake validated that text; Redis already carries it), not through model
+instances and ``bulk_create``, which re-serialise every message. Measured on SQLite: 50 against
+19-29 us of CPU a row. What that saves matters more than its size: this thread shares the GIL with
+the command path, and while it built and compiled a second's rows a command waited for the GIL
+(bench_ground.py at 1000 drones: POST -> agent p99 38.7 ms with ``bulk_create``, 19.1 ms with no
+history at all; docs/performance.md, third session).
+
 The same thread keeps the history within its retention (fleet/retention.py): every
 ``purge_period_s`` it deletes expired samples, one chunk after each batch of inserts until none is
 left, so a purge of months of history never holds the inserts back for long.
@@ -16,10 +25,11 @@ import logging
 import queue
 import threading
 import time
+from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Any
 
-from django.db import DatabaseError, close_old_connections, connection
+from django.db import DatabaseError, close_old_connections, connection, transaction
 
 from fleet import retention
 from fleet.bridge.counters import Counters, RateLimitedLog
@@ -29,6 +39,8 @@ log = logging.getLogger("fleet.bridge.db")
 
 #: Rows per INSERT statement (SQLite allows 32766 variables; 5 columns a row).
 BULK_SIZE = 500
+#: The history's columns, in the order of the rows ``put_sample`` queues.
+SAMPLE_COLUMNS = ("drone_id", "timestamp", "mission_id", "data")
 #: Flush early when this many rows wait, whatever the period.
 EARLY_FLUSH_ROWS = 10_000
 _STOP = object()
@@ -56,10 +68,9 @@ class DbWriter:
         self._errors = RateLimitedLog(log)
         self._thread = threading.Thread(target=self._run, name="db-writer", daemon=True)
 
-    def put_sample(
-        self, drone_id: str, timestamp_ms: int, mission_id: str | None, data: dict[str, Any]
-    ) -> None:
-        self._queue.put(("telem", drone_id, timestamp_ms, mission_id, data))
+    def put_sample(self, drone_id: str, timestamp_ms: int, mission_id: str | None, raw: str) -> None:
+        """``raw``: the message's JSON text, validated (it is stored as it is)."""
+        self._queue.put(("telem", drone_id, timestamp_ms, mission_id, raw))
 
     def put_log(self, row: dict[str, Any]) -> None:
         self._queue.put(("log", row))
@@ -80,7 +91,7 @@ class DbWriter:
             stop = False
             while not stop:
                 deadline = time.monotonic() + self._period_s
-                samples: list[TelemetrySample] = []
+                samples: list[tuple[Any, ...]] = []
                 logs: list[EventLog] = []
                 while len(samples) + len(logs) < EARLY_FLUSH_ROWS:
                     timeout = deadline - time.monotonic()
@@ -102,22 +113,18 @@ class DbWriter:
                             break
                         if item is not _STOP:
                             self._add(item, samples, logs)
-                self._insert(EventLog, logs, "event_log")
-                self._insert(TelemetrySample, samples, "telemetry_history")
+                self._insert(logs, "event_log", _insert_logs)
+                self._insert(samples, "telemetry_history", _insert_samples)
                 if not stop and time.monotonic() >= self._next_purge:
                     self._purge_chunk()
         finally:
             connection.close()
 
     @staticmethod
-    def _add(item: tuple[Any, ...], samples: list[TelemetrySample], logs: list[EventLog]) -> None:
+    def _add(item: tuple[Any, ...], samples: list[tuple[Any, ...]], logs: list[EventLog]) -> None:
         if item[0] == "telem":
-            _, drone_id, ts, mission_id, data = item
-            samples.append(
-                TelemetrySample(
-                    drone_id=drone_id, timestamp=ms_to_datetime(ts), mission_id=mission_id, data=data
-                )
-            )
+            _, drone_id, ts, mission_id, raw = item
+            samples.append((drone_id, ms_to_datetime(ts), mission_id, raw))
         else:
             logs.append(EventLog(**item[1]))
 
@@ -145,15 +152,34 @@ class DbWriter:
             self._purged_in_pass = 0
             self._next_purge = time.monotonic() + self._purge_period_s
 
-    def _insert(self, model: type[Any], rows: list[Any], name: str) -> None:
+    def _insert(self, rows: list[Any], name: str, insert: Callable[[list[Any]], None]) -> None:
         if not rows:
             return
         close_old_connections()
         try:
-            model.objects.bulk_create(rows, batch_size=BULK_SIZE)
+            insert(rows)
         except DatabaseError as exc:
             self._counters.incr(f"dropped.{name}", len(rows))
             self._errors.log(logging.ERROR, name, f"could not write {len(rows)} {name} rows: {exc}")
             connection.close()
             return
         self._counters.incr(f"written.{name}", len(rows))
+
+
+def _insert_logs(rows: list[EventLog]) -> None:
+    EventLog.objects.bulk_create(rows, batch_size=BULK_SIZE)
+
+
+def _insert_samples(rows: list[tuple[Any, ...]]) -> None:
+    """INSERT history rows of ``SAMPLE_COLUMNS``, all or none. The timestamp goes through its
+    field's own conversion for this database; ``data`` is JSON text, which is what a JSON column
+    takes on SQLite and PostgreSQL alike (and what ``TelemetrySample.data`` reads back as a dict)."""
+    meta = TelemetrySample._meta
+    quote = connection.ops.quote_name
+    timestamp = meta.get_field("timestamp")
+    columns = ", ".join(quote(meta.get_field(name).column) for name in SAMPLE_COLUMNS)
+    values = ", ".join(["%s"] * len(SAMPLE_COLUMNS))
+    sql = f"INSERT INTO {quote(meta.db_table)} ({columns}) VALUES ({values})"
+    params = [(d, timestamp.get_db_prep_save(t, connection), m, raw) for d, t, m, raw in rows]
+    with transaction.atomic(), connection.cursor() as cursor:
+        cursor.executemany(sql, params)

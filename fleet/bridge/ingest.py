@@ -93,8 +93,11 @@ class Ingest:
         self._history_interval = history_interval_ms
         self._max_backlog = max_backlog
         self._queue: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
-        #: Commands and mission requests: handled before the next queued message, so that an
-        #: operator's command never waits behind a backlog of telemetry.
+        #: Commands, mission requests and the drones' statuses: handled before the next queued
+        #: message, so that an operator's command never waits behind a backlog of telemetry, nor
+        #: does the answer to it (a status is what ``?wait=`` and a mission's next step wait for).
+        #: Taking a status ahead of older telemetry changes nothing DDS guarantees: samples of
+        #: two topics come in no particular order, and the updater stamps both with its own clock.
         self._urgent: collections.deque[tuple[Any, ...]] = collections.deque()
         #: (droneId, cmdId) of commands whose statuses also go to their reply list
         #: (``keys.cmd_reply``), oldest first.
@@ -118,11 +121,14 @@ class Ingest:
         """A serialized ROS 2 ``String`` of ``kind``; stamped with the ground's receive time here."""
         received_ms = time.time_ns() // 1_000_000
         self._counters.incr(f"received.{kind}")
-        if self._queue.qsize() >= self._max_backlog:
+        if self._queue.qsize() >= self._max_backlog:  # an urgent item counts by its _WAKE
             self._counters.incr(f"dropped.{kind}.backlog")
             self._drops.log(logging.ERROR, "backlog", f"ingest backlog of {self._max_backlog} full: dropping")
             return
-        self._queue.put((kind, payload, received_ms))
+        if kind == "status":
+            self._submit_urgent((kind, payload, received_ms))
+        else:
+            self._queue.put((kind, payload, received_ms))
 
     def submit_command(self, payload: Any) -> None:
         self._submit_urgent(("command", payload))
@@ -215,7 +221,7 @@ class Ingest:
         if received_ms - self._last_history.get(drone_id, -(2**62)) >= self._history_interval:
             self._last_history[drone_id] = received_ms
             mission = self.updater.drones[drone_id].mission_id
-            self._db.put_sample(drone_id, msg["timestamp"], mission, msg)
+            self._db.put_sample(drone_id, msg["timestamp"], mission, raw)
         self._after((drone_id,), events, ("drone", drone_id, None))
 
     def _on_status(self, payload: bytes, received_ms: int) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import threading
+from typing import Any
 
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
@@ -20,11 +21,25 @@ from fleet.domain.updater import StatusUpdater
 from fleet.tests import messages
 
 
-def test_a_command_is_sent_before_a_backlog_of_telemetry_is_worked_off() -> None:
+def _ingest(counters: Counters, publish_command: Any = lambda payload: None, **options: Any) -> Ingest:
+    """An ingest thread (not started) whose drone ``d1`` is known and ready, with real writers
+    that are never started: what it hands them stays queued."""
     updater = StatusUpdater(FleetSettings())
-    updater.apply_telemetry(messages.telemetry("d1"))  # known and ready before the backlog
-    counters = Counters()
+    updater.apply_telemetry(messages.telemetry("d1"))
     redis_writer = RedisWriter(client=None, counters=counters)  # type: ignore[arg-type]  # never started
+    return Ingest(
+        updater, redis_writer, DbWriter(counters), HookRunner(lambda event: None), counters,
+        publish_command=publish_command, **options,
+    )  # fmt: skip
+
+
+def _payload(message: dict[str, Any]) -> bytes:
+    """``message`` as the bridge's raw subscription hands it over: a serialized ``String``."""
+    return serialize_message(String(data=json.dumps(message)))
+
+
+def test_a_command_is_sent_before_a_backlog_of_telemetry_is_worked_off() -> None:
+    counters = Counters()
     telemetry_handled_at_send: list[int] = []
     sent = threading.Event()
 
@@ -33,19 +48,10 @@ def test_a_command_is_sent_before_a_backlog_of_telemetry_is_worked_off() -> None
         assert json.loads(payload)["cmd"] == "arm"
         sent.set()
 
-    ingest = Ingest(
-        updater,
-        redis_writer,
-        DbWriter(counters),
-        HookRunner(lambda event: None),
-        counters,
-        publish_command=publish_command,
-    )
+    ingest = _ingest(counters, publish_command)  # d1 known and ready before the backlog
     backlog = 2000
     for _ in range(backlog):
-        ingest.submit_message(
-            "telemetry", serialize_message(String(data=json.dumps(messages.telemetry("d1"))))
-        )
+        ingest.submit_message("telemetry", _payload(messages.telemetry("d1")))
     message = {"mode": "action", "cmd": "arm", "droneId": "d1", "timestamp": codec.now_ms(), "cmdId": "c1"}
     ingest.submit_command({"message": message, "source": {"kind": "user", "name": "op"}})
     ingest.start()
@@ -58,17 +64,50 @@ def test_a_command_is_sent_before_a_backlog_of_telemetry_is_worked_off() -> None
     assert counters.totals().get("received.telemetry") == backlog
 
 
+def test_a_status_is_handled_before_a_backlog_of_telemetry_is_worked_off() -> None:
+    counters = Counters()
+    ingest = _ingest(counters)
+    telemetry_handled_at_status: list[int] = []
+    apply_status = ingest.updater.apply_status
+
+    def spy(msg: dict[str, object]) -> list[object]:
+        telemetry_handled_at_status.append(counters.totals()["received.telemetry"] - ingest.backlog())
+        return apply_status(msg)
+
+    ingest.updater.apply_status = spy  # type: ignore[method-assign]
+    backlog = 2000
+    for _ in range(backlog):
+        ingest.submit_message("telemetry", _payload(messages.telemetry("d1")))
+    status = messages.status("d1", command="arm", cmdId="c1", state="success")
+    ingest.submit_message("status", _payload(status))
+    ingest.start()
+    ingest.stop()
+    assert len(telemetry_handled_at_status) == 1, "the status was handled once"
+    assert telemetry_handled_at_status[0] <= 1, telemetry_handled_at_status  # not after the 2,000
+    assert counters.totals().get("received.telemetry") == backlog
+
+
+def test_past_the_backlog_limit_messages_are_dropped_and_counted_statuses_included() -> None:
+    counters = Counters()
+    ingest = _ingest(counters, max_backlog=10)
+    telemetry = _payload(messages.telemetry("d1"))
+    status = _payload(messages.status("d1", cmdId="c1", state="success"))
+    for _ in range(8):
+        ingest.submit_message("telemetry", telemetry)
+    for _ in range(4):
+        ingest.submit_message("status", status)
+    ingest.submit_message("telemetry", telemetry)
+    totals = counters.totals()
+    assert totals["dropped.status.backlog"] == 2
+    assert totals["dropped.telemetry.backlog"] == 1
+    assert ingest.backlog() == 10
+
+
 def test_past_the_limit_the_oldest_waited_command_is_forgotten_and_counted(monkeypatch) -> None:
     monkeypatch.setattr("fleet.bridge.ingest.MAX_WAITED", 2)
-    updater = StatusUpdater(FleetSettings())
-    updater.apply_telemetry(messages.telemetry("d1"))
     counters = Counters()
-    redis_writer = RedisWriter(client=None, counters=counters)  # type: ignore[arg-type]  # never started
     published: list[str] = []
-    ingest = Ingest(
-        updater, redis_writer, DbWriter(counters), HookRunner(lambda event: None), counters,
-        publish_command=published.append,
-    )  # fmt: skip
+    ingest = _ingest(counters, published.append)
     for index in range(3):
         message = {
             "mode": "action",

@@ -1,0 +1,76 @@
+"""The bridge's database writer against the real database of the test run (SQLite, or PostgreSQL
+when ``DATABASE_URL`` names one): the history goes in as the drones' JSON text and reads back
+through the model like any other row; a batch the database refuses is counted, not half-written."""
+
+from __future__ import annotations
+
+import json
+from datetime import UTC, datetime
+
+import pytest
+
+from fleet.bridge.counters import Counters
+from fleet.bridge.db_writer import DbWriter
+from fleet.models import EventLog, TelemetrySample
+from fleet.tests import messages
+from tests.ros_probe import wait_until
+
+pytestmark = pytest.mark.django_db(transaction=True)  # the writer's thread has its own connection
+
+
+def _run(writer: DbWriter) -> None:
+    writer.start()
+    writer.stop()
+
+
+def test_history_rows_read_back_as_the_messages_the_drones_sent() -> None:
+    counters = Counters()
+    writer = DbWriter(counters, flush_ms=50)
+    sent = [messages.telemetry("dbw01", heading=float(i), timestamp=1_765_000_000_000 + i) for i in range(3)]
+    texts = [json.dumps(m, separators=(",", ":")) for m in sent]
+    for message, text in zip(sent, texts, strict=True):
+        writer.put_sample("dbw01", message["timestamp"], "m-1", text)
+    writer.put_sample("dbw02", 1_765_000_000_500, None, json.dumps(messages.telemetry("dbw02")))
+    _run(writer)
+
+    rows = list(TelemetrySample.objects.filter(drone_id="dbw01"))
+    assert [r.data for r in rows] == sent  # a dict again, every field as sent
+    assert [r.timestamp for r in rows] == [
+        datetime(2025, 12, 6, 5, 46, 40, i * 1000, tzinfo=UTC) for i in range(3)
+    ]
+    assert {r.mission_id for r in rows} == {"m-1"}
+    assert TelemetrySample.objects.get(drone_id="dbw02").mission_id is None
+    # The model's JSON lookups see the column as JSON on every backend.
+    assert TelemetrySample.objects.filter(data__heading=2.0).get().drone_id == "dbw01"
+    assert counters.totals()["written.telemetry_history"] == 4
+
+
+def test_a_batch_the_database_refuses_is_counted_and_the_next_one_written() -> None:
+    counters = Counters()
+    writer = DbWriter(counters, flush_ms=50)
+    writer.start()
+    try:
+        writer.put_sample("bad01", 1_765_000_000_000, None, json.dumps(messages.telemetry("bad01")))
+        writer.put_sample("bad01", 1_765_000_000_200, None, "{not json")  # the JSON column refuses it
+        wait_until(lambda: counters.totals().get("dropped.telemetry_history") == 2, 10, "the refused batch")
+        writer.put_sample("good01", 1_765_000_000_400, None, json.dumps(messages.telemetry("good01")))
+        writer.put_log(_log_row("good01"))
+    finally:
+        writer.stop()
+    assert not TelemetrySample.objects.filter(drone_id="bad01").exists(), "all of the batch, or none"
+    assert TelemetrySample.objects.filter(drone_id="good01").count() == 1
+    assert EventLog.objects.get(drone_id="good01").text == "Registered"
+    totals = counters.totals()
+    assert totals["written.telemetry_history"] == 1
+    assert totals["written.event_log"] == 1
+
+
+def _log_row(drone_id: str) -> dict[str, object]:
+    return {
+        "timestamp": datetime(2025, 12, 6, tzinfo=UTC),
+        "drone_id": drone_id,
+        "level": "INFO",
+        "text": "Registered",
+        "source_kind": "drone",
+        "source_name": drone_id,
+    }
