@@ -28,6 +28,7 @@ class Role(StrEnum):
 
 
 _RANK = {Role.VIEWER: 1, Role.OPERATOR: 2, Role.ADMIN: 3}
+_BY_RANK = {rank: role for role, rank in _RANK.items()}
 
 
 def role_of(user: Any) -> Role | None:
@@ -42,9 +43,34 @@ def role_of(user: Any) -> Role | None:
         return cached
     names = set(user.groups.values_list("name", flat=True))
     roles = [r for r in Role if r.value in names]
-    role = max(roles, key=lambda r: r.rank) if roles else None
-    user._fleetdeck_role = role
-    return role
+    remember_role(user, max(r.rank for r in roles) if roles else None)
+    return user._fleetdeck_role
+
+
+def role_rank_sql(user_id_column: str) -> tuple[str, list[str]]:
+    """The rule of :func:`role_of` in SQL, for a query that reads the user anyway: a subquery
+    giving the rank of the highest role of the user whose id is in ``user_id_column`` (NULL when
+    the user has none), and its parameters. Pass the rank to :func:`remember_role`."""
+    from django.contrib.auth import get_user_model
+    from django.contrib.auth.models import Group
+    from django.db import connection
+
+    quote = connection.ops.quote_name
+    groups = get_user_model()._meta.get_field("groups")
+    through = groups.remote_field.through._meta.db_table
+    cases = " ".join(f"WHEN %s THEN {rank}" for rank in sorted(_BY_RANK))
+    sql = (
+        f"(SELECT MAX(CASE g.{quote('name')} {cases} END)"
+        f" FROM {quote(through)} ug JOIN {quote(Group._meta.db_table)} g"
+        f" ON g.{quote(Group._meta.pk.column)} = ug.{quote(groups.m2m_reverse_name())}"
+        f" WHERE ug.{quote(groups.m2m_column_name())} = {user_id_column})"
+    )
+    return sql, [_BY_RANK[rank].value for rank in sorted(_BY_RANK)]
+
+
+def remember_role(user: Any, rank: int | None) -> None:
+    """Give ``user`` the role :func:`role_rank_sql` found, so that :func:`role_of` asks nothing."""
+    user._fleetdeck_role = _BY_RANK.get(rank) if rank is not None else None
 
 
 def has_role(user: Any, needed: Role) -> bool:

@@ -23,6 +23,7 @@ from channels.db import database_sync_to_async
 from django.conf import settings
 
 from accounts.roles import Role, has_role
+from accounts.tokens import user_of_token
 
 SUBPROTOCOL = "fleetdeck"
 TOKEN_SUBPROTOCOL_PREFIX = "token."
@@ -57,13 +58,6 @@ def chosen_subprotocol(scope: dict[str, Any]) -> str | None:
     return SUBPROTOCOL if SUBPROTOCOL in (scope.get("subprotocols") or []) else None
 
 
-def _user_of_token(key: str) -> Any:
-    from rest_framework.authtoken.models import Token
-
-    token = Token.objects.select_related("user").filter(key=key).first()
-    return token.user if token is not None else None
-
-
 def _user_of_session(scope: dict[str, Any]) -> Any:
     """The session's user as the session store says now, not as it was at the handshake (the
     scope's session object keeps what it read then). Django's own check, password hash included."""
@@ -88,11 +82,11 @@ def _verdict(user: Any, via_token: bool) -> Verdict:
 def authorise(scope: dict[str, Any]) -> Verdict:
     """At the handshake: the token's user, or the user Channels' AuthMiddleware put in the scope."""
     key = token_from_scope(scope)
-    return _verdict(_user_of_token(key) if key else scope.get("user"), key is not None)
+    return _verdict(user_of_token(key) if key else scope.get("user"), key is not None)
 
 
 @database_sync_to_async
 def reauthorise(scope: dict[str, Any]) -> Verdict:
     """While the socket is open: the same rules, on the token or session as stored now."""
     key = token_from_scope(scope)
-    return _verdict(_user_of_token(key) if key else _user_of_session(scope), key is not None)
+    return _verdict(user_of_token(key) if key else _user_of_session(scope), key is not None)
