@@ -4,6 +4,11 @@ One publisher, messages spread evenly over time; each message is a valid telemet
 Example 19) plus ``sentNs``, the wall clock at publish time in ns, so a consumer can measure
 latency. Prints one JSON line with what it published. Not a test.
 
+It publishes each message already serialized (:func:`cdr_string`, the bytes rclpy makes of a
+``std_msgs/String``) rather than a ``String`` object: it stands in for 1,000 drones' computers on
+the two cores the ground station is measured on, and the ~5,000 Python-to-C conversions a second
+were CPU taken from the ground for nothing the drones' own processes would cost it.
+
 With ``--cmd-topic`` and ``--status-topic`` the same node also plays the agents for commands: it
 answers every command addressed to one of its drones at once with a ``success`` status, and the JSON
 line lists, per ``cmdId``, when the command arrived and when the status was published (wall clock
@@ -32,6 +37,13 @@ _REST = (
     '"home":{{"lat":40.63349,"lon":-8.6608147,"alt":8.196}},"landed_state":"on_ground",'
     '"position":{{"lat":{lat:.7f},"lon":-8.660815,"alt":8.2,"relative_alt":0.0}},"speed":0.0'
 )
+
+
+def cdr_string(text: str) -> bytes:
+    """``serialize_message(String(data=text))``, without building the message: the CDR
+    encapsulation header (little-endian), the length with its NUL, the UTF-8 bytes, the NUL."""
+    data = text.encode()
+    return b"\x00\x01\x00\x00" + (len(data) + 1).to_bytes(4, "little") + data + b"\x00"
 
 
 def message(drone_id: str, index: int, seq: int) -> str:
@@ -93,8 +105,6 @@ class CommandResponder:
 def publish(pub: object, ids: list[str], rate: float, seconds: float) -> tuple[int, float, float]:
     """Publish ``rate * seconds`` messages evenly over time, drone after drone; returns how many,
     how long it took and how far the loop fell behind at worst (s)."""
-    from std_msgs.msg import String
-
     drones = len(ids)
     total = int(rate * seconds)
     sent = 0
@@ -106,7 +116,7 @@ def publish(pub: object, ids: list[str], rate: float, seconds: float) -> tuple[i
             late_max = max(late_max, (due - sent) / rate)
         while sent < due:
             i = sent % drones
-            pub.publish(String(data=message(ids[i], i, sent // drones)))
+            pub.publish(cdr_string(message(ids[i], i, sent // drones)))
             sent += 1
         time.sleep(0.002)
     return sent, time.monotonic() - started, late_max

@@ -85,6 +85,15 @@ def _quoted(drone_id: str) -> str:
     return quoted
 
 
+def forgotten_drone(raw_event: str) -> str | None:
+    """The drone a ``DroneForgotten`` event removes; None for every other event (those are not
+    parsed: the name is looked for in the text first)."""
+    if '"DroneForgotten"' not in raw_event:
+        return None
+    body = json.loads(raw_event)
+    return body.get("drone_id") if body.get("event") == "DroneForgotten" else None
+
+
 def telemetry_frame(messages: dict[str, str]) -> str:
     """``{"type": "telemetry", "drones": {...}}`` from raw JSON messages by drone id."""
     body = ",".join(f"{_quoted(drone_id)}:{raw}" for drone_id, raw in messages.items())
@@ -145,6 +154,8 @@ class ClientStream:
             return
         self._outbox.append(_Frame("event", raw_event))  # framed with its neighbours when sent
         self._events_waiting += 1
+        if (drone_id := forgotten_drone(raw_event)) is not None:
+            self.forget(drone_id)
 
     def offer_control(self, text: str) -> None:
         """A frame of the server's own (snapshot, notices): in order, never dropped, not counted."""
@@ -229,6 +240,7 @@ class ClientStream:
         return len(self._outbox)
 
     def forget(self, drone_id: str) -> None:
-        """Drop the per-drone state of a drone (e.g. removed from the fleet)."""
+        """Drop the per-drone state of a drone removed from the fleet: its rate bucket, and its
+        pending sample, which sent after the ``DroneForgotten`` event would show the drone again."""
         self._pending.pop(drone_id, None)
         self._buckets.pop(drone_id, None)

@@ -5,9 +5,11 @@ through the model like any other row; a batch the database refuses is counted, n
 from __future__ import annotations
 
 import json
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 
 import pytest
+from django.db import connection
+from django.utils import timezone
 
 from fleet.bridge.counters import Counters
 from fleet.bridge.db_writer import DbWriter
@@ -74,3 +76,28 @@ def _log_row(drone_id: str) -> dict[str, object]:
         "source_kind": "drone",
         "source_name": drone_id,
     }
+
+
+def test_a_purge_the_database_refuses_is_counted_and_tried_again_next_period() -> None:
+    table = connection.ops.quote_name(TelemetrySample._meta.db_table)
+    away = connection.ops.quote_name("fleet_history_away")
+    expired = timezone.now() - timedelta(days=3)
+    TelemetrySample.objects.bulk_create(
+        TelemetrySample(drone_id="old01", timestamp=expired, data={"n": n}) for n in range(5)
+    )
+    counters = Counters()
+    writer = DbWriter(counters, flush_ms=20, retention_days=1, purge_period_s=0.3)
+    with connection.cursor() as cursor:
+        cursor.execute(f"ALTER TABLE {table} RENAME TO {away}")  # a real failure: no such table
+    writer.start()
+    try:
+        try:
+            wait_until(lambda: counters.totals().get("errors.telemetry_purge") == 1, 10, "the failed purge")
+        finally:
+            with connection.cursor() as cursor:
+                cursor.execute(f"ALTER TABLE {away} RENAME TO {table}")
+        wait_until(lambda: counters.totals().get("purged.telemetry_history") == 5, 10, "the next pass")
+    finally:
+        writer.stop()
+    assert counters.totals()["errors.telemetry_purge"] == 1  # one failure a period, not a loop
+    assert not TelemetrySample.objects.exists()

@@ -67,14 +67,16 @@ def test_sim_time_runs_at_wall_time_times_the_speedup(make_sim):
     c.heartbeat()
     t0_sim, t0 = c.control(query="time")["sim_time_s"], time.monotonic()
     beats = 0
-    deadline = t0 + 0.5
+    deadline = t0 + 1.0  # long enough that a late wake-up of a busy machine (tens of ms) is noise
     while time.monotonic() < deadline:
         if c.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.05):
             beats += 1
     elapsed_sim = c.state()["sim_time_s"] - t0_sim
     wall = time.monotonic() - t0
     assert abs(elapsed_sim / wall - 20.0) < 3.0
-    assert 7 <= beats <= 13  # 1 Hz sim heartbeat = ~20 Hz wall
+    # 1 Hz of sim time (~20 Hz of wall time), counted against the sim time that passed: the
+    # simulator catches up after a late turn, heartbeats included.
+    assert abs(beats - elapsed_sim) <= 2, (beats, elapsed_sim)
 
 
 def test_kinematics_respect_speed_climb_and_accel_limits():

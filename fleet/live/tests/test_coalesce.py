@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from fleet.domain.events import CommandSource, DroneForgotten, SourceKind, event_to_dict
 from fleet.live.coalesce import (
     BURST,
     MAX_EVENTS_PER_FRAME,
@@ -125,6 +126,28 @@ def test_events_waiting_go_out_together_in_order_and_never_coalesced() -> None:
     assert [e["n"] for f in frames for e in f["events"]] == list(range(count))
     stream.offer_event('{"event":"later"}')
     assert drain(stream) == [{"type": "events", "events": [{"event": "later"}]}]
+
+
+def test_a_forgotten_drone_leaves_no_pending_sample_and_comes_back_with_a_fresh_bucket() -> None:
+    stream = ClientStream(LiveLimits(max_rate_hz=2, min_gap_s=0.0), now=0.0)
+    for seq in range(3):  # two pass with the burst; the third waits for a token
+        stream.offer_telemetry("gone", telem("gone", seq))
+        stream.offer_telemetry("kept", telem("kept", seq))
+        stream.flush(0.0)
+    drain(stream)
+    source = CommandSource(SourceKind.USER, "admin")
+    stream.offer_event(json.dumps(event_to_dict(DroneForgotten("gone", 1, source))))
+    # Not every event naming it forgets a drone: a log line quoting the name, another drone's event.
+    stream.offer_event(json.dumps({"event": "LogLine", "drone_id": "kept", "text": '"DroneForgotten"'}))
+    assert stream.flush(0.5)
+    frames = drain(stream)
+    assert [e["event"] for e in frames[0]["events"]] == ["DroneForgotten", "LogLine"]
+    assert [sorted(f["drones"]) for f in frames[1:]] == [["kept"]]  # gone's sample was not sent
+    # Registered anew: a fresh bucket, the whole burst (the old one held a single token by now).
+    for seq in (10, 11):
+        stream.offer_telemetry("gone", telem("gone", seq))
+        assert stream.flush(0.5)
+    assert [f["drones"]["gone"]["seq"] for f in drain(stream)] == [10, 11]
 
 
 def test_a_slow_client_loses_its_oldest_telemetry_and_is_told_how_much() -> None:
