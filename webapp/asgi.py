@@ -1,5 +1,6 @@
 """ASGI entry point: HTTP goes to Django, websockets to the Channels routes the apps declare, behind
-an Origin check (fleet.live.origin) and the session middleware."""
+an Origin check (fleet.live.origin) and the session middleware, with back-pressure from the
+server's socket (fleet.live.flow)."""
 
 from __future__ import annotations
 
@@ -15,12 +16,15 @@ django_asgi_app = get_asgi_application()
 from channels.auth import AuthMiddlewareStack  # noqa: E402
 from channels.routing import ProtocolTypeRouter, URLRouter  # noqa: E402
 
+from fleet.live.flow import ServerWriteFlow  # noqa: E402
 from fleet.live.origin import BrowserOriginValidator  # noqa: E402
 from webapp.routing import websocket_urlpatterns  # noqa: E402
 
 application = ProtocolTypeRouter(
     {
         "http": django_asgi_app,
-        "websocket": BrowserOriginValidator(AuthMiddlewareStack(URLRouter(websocket_urlpatterns))),
+        "websocket": ServerWriteFlow(
+            BrowserOriginValidator(AuthMiddlewareStack(URLRouter(websocket_urlpatterns)))
+        ),
     }
 )

@@ -14,7 +14,8 @@ takes the next frame (at most ``MAX_EVENTS_PER_FRAME``). One frame per event cos
 each: a fleet of 1,000 drones registering at once (three events each, three clients) held telemetry
 back by up to half a second (bench/bench_ground.py).
 
-Frames wait in a bounded outbox until the client's sender takes them; when a slow client lets
+Frames wait in a bounded outbox until the client's sender takes them (which it does only while the
+server's socket buffer for the client has room: fleet/live/flow.py); when a slow client lets
 ``max_backlog`` telemetry frames pile up, the oldest is dropped, its samples counted and the client
 told with ``{"type": "dropped", "count": n, "total": N}`` before its next telemetry frame. Events
 are never dropped: a client that lets ``max_events`` of them pile up is :attr:`overflowed` and

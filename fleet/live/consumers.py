@@ -25,6 +25,7 @@ from django.conf import settings
 
 from fleet.live.auth import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE, authorise, chosen_subprotocol, reauthorise
 from fleet.live.coalesce import LiveLimits
+from fleet.live.flow import SCOPE_KEY
 from fleet.live.hub import LiveClient, LiveUnavailable, hub_for
 
 log = logging.getLogger("fleet.live")
@@ -79,6 +80,11 @@ class FleetConsumer(AsyncWebsocketConsumer):
                 return
 
     async def _send_text(self, text: str) -> None:
+        # While the server still holds earlier frames for a slow client, the next waits in the
+        # hub's outbox (bounded: the oldest telemetry is dropped, counted and announced).
+        flow = self.scope.get(SCOPE_KEY)
+        if flow is not None:
+            await flow.writable()
         await self.send(text_data=text)
 
     def _too_slow(self) -> None:

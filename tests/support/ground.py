@@ -125,6 +125,32 @@ def log_texts(lines: list[str], drone_id: str) -> list[str]:
     return [line.split(marker, 1)[1] for line in lines if marker in line]
 
 
+def create_user(database_url: str, redis_url: str, name: str, role: str) -> str:
+    """Create a user with ``role`` by ``manage.py create_operator``, as an administrator would, and
+    return its API token."""
+    done = subprocess.run(
+        [
+            sys.executable,
+            "manage.py",
+            "create_operator",
+            name,
+            "--role",
+            role,
+            "--token",
+            f"--password={secrets.token_urlsafe(12)}",  # "=": a generated one may start with "-"
+        ],
+        cwd=ROOT,
+        env={**os.environ, "DATABASE_URL": database_url, "REDIS_URL": redis_url},
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    match = _TOKEN_LINE.search(done.stdout)
+    assert done.returncode == 0 and match, f"create_operator {name}: {done.stdout}{done.stderr}"
+    return match["key"]
+
+
 class WebServer(ManagedProcess):
     """``python -m daphne webapp.asgi:application`` on a free port."""
 
@@ -168,27 +194,7 @@ class GroundStation:
 
     def user(self, name: str, role: str) -> str:
         """Create a user with ``role`` by ``manage.py create_operator`` and return its API token."""
-        done = subprocess.run(
-            [
-                sys.executable,
-                "manage.py",
-                "create_operator",
-                name,
-                "--role",
-                role,
-                "--token",
-                f"--password={secrets.token_urlsafe(12)}",  # "=": a generated one may start with "-"
-            ],
-            cwd=ROOT,
-            env={**os.environ, "DATABASE_URL": self.database_url, "REDIS_URL": self.redis_url},
-            capture_output=True,
-            text=True,
-            timeout=60,
-            check=False,
-        )
-        match = _TOKEN_LINE.search(done.stdout)
-        assert done.returncode == 0 and match, f"create_operator {name}: {done.stdout}{done.stderr}"
-        return match["key"]
+        return create_user(self.database_url, self.redis_url, name, role)
 
     def ws_url(self, token: str) -> str:
         assert self.web is not None

@@ -1,0 +1,115 @@
+"""Back-pressure through a real daphne (fleet.live.flow): a websocket client that stops reading has
+its oldest telemetry dropped, counted and announced by the live hub, instead of daphne buffering
+the whole stream for it in memory; a client that reads meanwhile gets every sample."""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import socket
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+import redis
+
+from fleet.bridge import batch, keys
+from fleet.domain.descriptions import LogLevel
+from fleet.domain.events import LogLine, event_to_dict
+from fleet.tests.support import migrate
+from tests.support.ground import LiveSocket, WebServer, create_user
+
+DRONES = 100
+ROUNDS = 200  # 100 drones of ~600 bytes a frame: ~12 MB, more than the kernel's socket buffers
+
+
+def _stalled_client(port: int, token: str) -> socket.socket:
+    """A websocket whose client completes the handshake and then reads nothing (a small receive
+    window, as a slow link has)."""
+    sock = socket.socket()
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    sock.settimeout(10)
+    sock.connect(("127.0.0.1", port))
+    key = base64.b64encode(os.urandom(16)).decode()
+    sock.sendall(
+        f"GET /ws/fleet?token={token} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+        f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n".encode()
+    )
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += sock.recv(1)  # byte by byte: what follows the headers stays unread
+    assert head.startswith(b"HTTP/1.1 101"), head
+    return sock
+
+
+def _read_frames(sock: socket.socket, quiet_s: float = 2.0) -> list[dict[str, Any]]:
+    """Every text frame the server sent (server frames are not masked), until ``quiet_s`` of silence."""
+    sock.settimeout(quiet_s)
+    data = b""
+    try:
+        while chunk := sock.recv(1 << 20):
+            data += chunk
+    except TimeoutError:
+        pass
+    frames, at = [], 0
+    while at + 2 <= len(data):
+        size, start = data[at + 1] & 0x7F, at + 2
+        if size >= 126:
+            width = 2 if size == 126 else 8
+            size, start = int.from_bytes(data[start : start + width], "big"), start + width
+        if start + size > len(data):
+            break
+        if data[at] & 0x0F == 1:
+            frames.append(json.loads(data[start : start + size]))
+        at = start + size
+    return frames
+
+
+def _telemetry(drone_id: str, seq: int) -> str:
+    now_ms = int(time.time() * 1000)
+    return json.dumps({"droneId": drone_id, "timestamp": now_ms, "seq": seq, "pad": "x" * 520})
+
+
+def test_a_client_that_stops_reading_loses_counted_telemetry_and_does_not_hold_up_a_reader(
+    redis_url: str, tmp_path: Path
+) -> None:
+    database_url = f"sqlite:///{tmp_path / 'web.sqlite3'}"
+    migrate(database_url)
+    token = create_user(database_url, redis_url, "watcher", "viewer")
+    env = {"REDIS_URL": redis_url, "DATABASE_URL": database_url}
+    # One frame per publish (no coalescing), so that every sample is a frame delivered or dropped.
+    env |= {"FLEETDECK_WS_MAX_RATE_HZ": "100", "FLEETDECK_WS_MIN_GAP_MS": "0"}
+    env["FLEETDECK_WS_MAX_BACKLOG"] = "5"
+    web = WebServer(env)
+    stalled = reader = None
+    pub = redis.Redis.from_url(redis_url)
+    try:
+        stalled = _stalled_client(web.port, token)
+        reader = LiveSocket(f"ws://127.0.0.1:{web.port}/ws/fleet?token={token}")
+        reader.wait(lambda f: f["type"] == "snapshot", "the snapshot")
+        drones = [f"bp{uuid.uuid4().hex[:6]}{i:03d}" for i in range(DRONES)]
+        for seq in range(ROUNDS):
+            pub.publish(keys.TELEMETRY_BATCH, batch.encode([(d, _telemetry(d, seq)) for d in drones]))
+            time.sleep(0.02)
+        pub.publish(keys.EVENTS, json.dumps(event_to_dict(LogLine(drones[0], 0, LogLevel.INFO, "the end"))))
+        reader.wait(lambda f: f["type"] == "events", "the closing event", timeout_s=30)
+
+        got = [f for f in reader.snapshot() if f["type"] == "telemetry"]
+        assert sum(len(f["drones"]) for f in got) == DRONES * ROUNDS  # the reader missed nothing
+        assert not any(f["type"] == "dropped" for f in reader.snapshot())
+
+        frames = _read_frames(stalled)
+        delivered = sum(len(f["drones"]) for f in frames if f["type"] == "telemetry")
+        dropped = sum(f["count"] for f in frames if f["type"] == "dropped")
+        assert dropped > DRONES * ROUNDS // 2, (delivered, dropped)  # most of it never reached daphne
+        assert delivered + dropped == DRONES * ROUNDS  # nothing lost without being counted
+        assert frames[-1]["type"] == "events"  # events are never dropped, and come in order
+    finally:
+        if stalled is not None:
+            stalled.close()
+        if reader is not None:
+            reader.close()
+        pub.close()
+        web.stop()
