@@ -70,7 +70,7 @@ def role_rank_sql(user_id_column: str) -> tuple[str, list[str]]:
 
 def remember_role(user: Any, rank: int | None) -> None:
     """Give ``user`` the role :func:`role_rank_sql` found, so that :func:`role_of` asks nothing."""
-    user._fleetdeck_role = _BY_RANK.get(rank) if rank is not None else None
+    user._fleetdeck_role = None if rank is None else _BY_RANK[rank]
 
 
 def has_role(user: Any, needed: Role) -> bool:
