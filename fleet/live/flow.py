@@ -65,11 +65,15 @@ def attach(send: Any) -> WriteFlow | None:
     if transport is None or not hasattr(transport, "registerProducer"):
         return None
     flow = WriteFlow()
-    # The HTTP channel that upgraded the connection is still registered; it has no part in a
-    # websocket (daphne has already disconnected it from the server), and a transport has one.
-    if getattr(transport, "producer", None) is not None:
-        transport.unregisterProducer()
-    transport.registerProducer(flow, True)
+    try:
+        # The HTTP channel that upgraded the connection is still registered; it has no part in a
+        # websocket (daphne has already disconnected it from the server), and a transport has one.
+        if getattr(transport, "producer", None) is not None:
+            transport.unregisterProducer()
+        transport.registerProducer(flow, True)
+    except Exception:  # another kind of transport (daphne's own TLS, say): the socket still works
+        log.warning("no back-pressure for this websocket: its transport refused a producer", exc_info=True)
+        return None
     return flow
 
 

@@ -41,3 +41,17 @@ def test_a_server_without_a_daphne_transport_gets_no_flow() -> None:
     assert attach(send) is None
     assert attach(functools.partial(send)) is None
     assert attach(functools.partial(lambda protocol, message: None, object())) is None
+
+
+def test_a_transport_that_refuses_a_producer_leaves_the_socket_without_flow(caplog) -> None:
+    class Transport:  # one with a producer of its own it will not give up
+        producer = None
+
+        def registerProducer(self, producer: object, streaming: bool) -> None:
+            raise RuntimeError("Cannot register producer: one was never unregistered")
+
+    class Protocol:
+        transport = Transport()
+
+    assert attach(functools.partial(lambda protocol, message: None, Protocol())) is None
+    assert "no back-pressure" in caplog.text
