@@ -91,8 +91,14 @@ def forgotten_drone(raw_event: str) -> str | None:
     parsed: the name is looked for in the text first)."""
     if '"DroneForgotten"' not in raw_event:
         return None
-    body = json.loads(raw_event)
-    return body.get("drone_id") if body.get("event") == "DroneForgotten" else None
+    try:
+        body = json.loads(raw_event)
+    except ValueError:  # not the bridge's: passed on as it came, as every event is
+        return None
+    if not isinstance(body, dict) or body.get("event") != "DroneForgotten":
+        return None
+    drone_id = body.get("drone_id")
+    return drone_id if isinstance(drone_id, str) else None
 
 
 def telemetry_frame(messages: dict[str, str]) -> str:

@@ -13,6 +13,7 @@ from fleet.live.coalesce import (
     ClientStream,
     LiveLimits,
     events_frame,
+    forgotten_drone,
     telemetry_frame,
 )
 
@@ -137,7 +138,7 @@ def test_a_forgotten_drone_leaves_no_pending_sample_and_comes_back_with_a_fresh_
     drain(stream)
     source = CommandSource(SourceKind.USER, "admin")
     stream.offer_event(json.dumps(event_to_dict(DroneForgotten("gone", 1, source))))
-    # Not every event naming it forgets a drone: a log line quoting the name, another drone's event.
+    # Not every event naming it forgets a drone: a log line quoting the name does not.
     stream.offer_event(json.dumps({"event": "LogLine", "drone_id": "kept", "text": '"DroneForgotten"'}))
     assert stream.flush(0.5)
     frames = drain(stream)
@@ -148,6 +149,14 @@ def test_a_forgotten_drone_leaves_no_pending_sample_and_comes_back_with_a_fresh_
         stream.offer_telemetry("gone", telem("gone", seq))
         assert stream.flush(0.5)
     assert [f["drones"]["gone"]["seq"] for f in drain(stream)] == [10, 11]
+
+
+def test_only_a_well_formed_forget_event_names_a_drone() -> None:
+    assert forgotten_drone('{"event":"DroneForgotten","drone_id":"d1","at_ms":1}') == "d1"
+    assert forgotten_drone('{"event":"DroneForgotten", broken') is None  # not JSON: no crash
+    assert forgotten_drone('["DroneForgotten"]') is None
+    assert forgotten_drone('{"event":"DroneForgotten","drone_id":7}') is None
+    assert forgotten_drone('{"event":"LogLine","text":"\\"DroneForgotten\\""}') is None
 
 
 def test_a_slow_client_loses_its_oldest_telemetry_and_is_told_how_much() -> None:
