@@ -43,7 +43,12 @@ def live_redis(redis_url: str, settings: Any) -> Iterator[str]:
 
 
 @pytest.fixture
-def user_with(db: None) -> Callable[[Role | None], Any]:
+def user_with(django_db_serialized_rollback: None, transactional_db: None) -> Callable[[Role | None], Any]:
+    """Users in a transactional test database: the consumer's ``database_sync_to_async`` calls
+    ``close_old_connections``, which on PostgreSQL closes a connection held in a test's
+    transaction (the ``db`` fixture), and every later query fails. Serialized rollback brings
+    back the role groups of the data migration, which a transactional test's flush removes."""
+
     def make(role: Role | None) -> Any:
         user = get_user_model().objects.create_user(f"u-{uuid.uuid4().hex[:8]}")
         if role is not None:
