@@ -27,6 +27,7 @@ import threading
 import time
 from collections.abc import Callable
 from datetime import UTC, datetime
+from functools import cache
 from typing import Any
 
 from django.db import DatabaseError, close_old_connections, connection, transaction
@@ -37,7 +38,7 @@ from fleet.models import EventLog, TelemetrySample
 
 log = logging.getLogger("fleet.bridge.db")
 
-#: Rows per INSERT statement (SQLite allows 32766 variables; 5 columns a row).
+#: Event-log rows per INSERT of ``bulk_create`` (SQLite allows 32766 variables; 8 columns a row).
 BULK_SIZE = 500
 #: The history's columns, in the order of the rows ``put_sample`` queues.
 SAMPLE_COLUMNS = ("drone_id", "timestamp", "mission_id", "data")
@@ -170,16 +171,21 @@ def _insert_logs(rows: list[EventLog]) -> None:
     EventLog.objects.bulk_create(rows, batch_size=BULK_SIZE)
 
 
+@cache
+def _sample_insert_sql() -> str:
+    """The history's INSERT of one row of ``SAMPLE_COLUMNS``, quoted for this database."""
+    meta = TelemetrySample._meta
+    quote = connection.ops.quote_name
+    columns = ", ".join(quote(meta.get_field(name).column) for name in SAMPLE_COLUMNS)
+    values = ", ".join(["%s"] * len(SAMPLE_COLUMNS))
+    return f"INSERT INTO {quote(meta.db_table)} ({columns}) VALUES ({values})"
+
+
 def _insert_samples(rows: list[tuple[Any, ...]]) -> None:
     """INSERT history rows of ``SAMPLE_COLUMNS``, all or none. The timestamp goes through its
     field's own conversion for this database; ``data`` is JSON text, which is what a JSON column
     takes on SQLite and PostgreSQL alike (and what ``TelemetrySample.data`` reads back as a dict)."""
-    meta = TelemetrySample._meta
-    quote = connection.ops.quote_name
-    timestamp = meta.get_field("timestamp")
-    columns = ", ".join(quote(meta.get_field(name).column) for name in SAMPLE_COLUMNS)
-    values = ", ".join(["%s"] * len(SAMPLE_COLUMNS))
-    sql = f"INSERT INTO {quote(meta.db_table)} ({columns}) VALUES ({values})"
+    timestamp = TelemetrySample._meta.get_field("timestamp")
     params = [(d, timestamp.get_db_prep_save(t, connection), m, raw) for d, t, m, raw in rows]
     with transaction.atomic(), connection.cursor() as cursor:
-        cursor.executemany(sql, params)
+        cursor.executemany(_sample_insert_sql(), params)

@@ -89,5 +89,5 @@ class ServerWriteFlow:
         flow = attach(send)
         if flow is None and not _warned:
             _warned = True
-            log.warning("websocket frames go to the server without back-pressure: no daphne transport")
+            log.warning("websocket frames go to the server without back-pressure (fleet/live/flow.py)")
         return await self.inner({**scope, SCOPE_KEY: flow}, receive, send)

@@ -17,7 +17,10 @@ from fleet.models import EventLog, TelemetrySample
 from fleet.tests import messages
 from tests.ros_probe import wait_until
 
-pytestmark = pytest.mark.django_db(transaction=True)  # the writer's thread has its own connection
+# Transactional: the writer's thread has its own connection. Serialized rollback, as every
+# transactional test here (fleet/live/tests/test_websocket.py): a flush without it re-creates
+# content types that the next serialized test then loads again, and drops the role groups.
+pytestmark = pytest.mark.django_db(transaction=True, serialized_rollback=True)
 
 
 def _run(writer: DbWriter) -> None:
