@@ -12,8 +12,7 @@ import logging
 import re
 from typing import Any
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -23,6 +22,7 @@ from agent.control import CommandCore, CommandWorker
 from agent.mavlink.driver import FlightController
 from agent.mavlink.vehicle import VehicleState
 from agent.protocol import encode
+from agent.ros_spin import StopRequest, init_ros, shut_down, spin_until_stopped
 from agent.telemetry import build_telemetry
 
 log = logging.getLogger("agent")
@@ -95,28 +95,25 @@ class AgentNode(Node):
 
 
 def run(drone_id: str, config: AgentConfig, fc: FlightController) -> int:
-    """Spin the node until Ctrl-C or SIGTERM (rclpy's signal handlers shut the context down)."""
-    rclpy.init()
-    node = AgentNode(drone_id, config, fc)
-    executor = _make_executor()
-    executor.add_node(node)
-    log.info(
-        "%s - Agent running: commands on %s, statuses on %s, telemetry on %s every %d ms",
-        drone_id,
-        config.command_topic,
-        config.status_topic,
-        config.telemetry_topic,
-        config.telemetry_rate_ms,
-    )
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        log.info("%s - Agent stopping", drone_id)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    """Spin the node until Ctrl-C or SIGTERM, then stop it in the order of :mod:`agent.ros_spin`."""
+    with StopRequest() as stop:
+        init_ros()
+        node = AgentNode(drone_id, config, fc)
+        executor = _make_executor()
+        executor.add_node(node)
+        log.info(
+            "%s - Agent running: commands on %s, statuses on %s, telemetry on %s every %d ms",
+            drone_id,
+            config.command_topic,
+            config.status_topic,
+            config.telemetry_topic,
+            config.telemetry_rate_ms,
+        )
+        try:
+            spin_until_stopped(executor, stop)
+        finally:
+            log.info("%s - Agent stopping", drone_id)
+            shut_down(executor, node)
     return 0
 
 

@@ -82,7 +82,7 @@ def test_it_launches_a_fleet_that_flies_on_ros2_and_stops_every_child_on_ctrl_c(
             )
             assert statuses == dict.fromkeys(
                 ["sim", "drone01", "drone01.temp", "drone02", "drone02.temp"], "0"
-            ), "every child must stop by itself on SIGINT (-9: it had to be killed)"
+            ), "every child must stop by itself on SIGINT (-6 or -9: it was aborted; its stacks are above)"
         except AssertionError as exc:
             raise AssertionError(f"{exc}\n--- launcher output ---\n{''.join(lines)[-4000:]}") from None
         finally:

@@ -2,7 +2,9 @@
 
 Each child runs in its own session so that the terminal's Ctrl-C reaches only the launcher, which
 then stops the children in order (agents and sensors before the simulator they talk to): SIGINT,
-a grace period, then SIGKILL for stragglers. On Linux every child also gets SIGTERM if the launcher
+a grace period, then SIGABRT for stragglers and SIGKILL if even that does not end them. Children run
+with ``PYTHONFAULTHANDLER`` set, so a Python child that hangs prints every thread's stack when it is
+aborted: the one record of where it hung. On Linux every child also gets SIGTERM if the launcher
 itself dies abruptly, so no orphan keeps a port or a ROS 2 domain busy.
 """
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import os
 import signal
 import subprocess
 import sys
@@ -18,6 +21,9 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TextIO
+
+#: How long an aborted child gets to print its stacks and die before it is killed.
+ABORT_WAIT_S = 3.0
 
 
 def _prepare_child() -> None:
@@ -55,7 +61,8 @@ class Supervisor:
     def __init__(self, out: TextIO | None = None, grace_s: float = 10.0, env: dict[str, str] | None = None):
         self.out = out or sys.stdout
         self.grace_s = grace_s
-        self.env = env
+        self.env = dict(os.environ if env is None else env)
+        self.env.setdefault("PYTHONFAULTHANDLER", "1")
         self.children: list[Child] = []
         self._lock = threading.Lock()
         self._width = 10
@@ -126,7 +133,16 @@ class Supervisor:
             except subprocess.TimeoutExpired:
                 self.say(
                     f"launcher: {child.name} (pid {child.pid}) still running "
-                    f"{self.grace_s:g} s after SIGINT: killing it"
+                    f"{self.grace_s:g} s after SIGINT: aborting it (a Python child prints its stacks)"
                 )
-                child.process.kill()
-                child.process.wait()
+                self._abort(child)
+
+    @staticmethod
+    def _abort(child: Child) -> None:
+        assert child.process is not None
+        child.process.send_signal(signal.SIGABRT)
+        try:
+            child.process.wait(ABORT_WAIT_S)
+        except subprocess.TimeoutExpired:
+            child.process.kill()
+            child.process.wait()

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from agent.protocol import ProtocolError, encode, loads, now_ms, validate
 from agent.ros_env import apply_defaults
+from agent.ros_spin import StopRequest, init_ros, shut_down, spin_until_stopped
 from agent.sensors.config import SensorConfig, SensorConfigError, load_sensor_config
 from agent.sensors.heat import temperature_at
 
@@ -115,18 +116,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
     apply_defaults()
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+    with StopRequest() as stop:
+        from rclpy.executors import SingleThreadedExecutor
 
-    rclpy.init()
-    node = _build_node(config)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        init_ros()
+        node = _build_node(config)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            spin_until_stopped(executor, stop)
+        finally:
+            shut_down(executor, node)
     return 0
 
 

@@ -10,6 +10,7 @@ from typing import Any
 
 import redis
 
+from agent.ros_spin import init_ros, shut_down, spin_until_stopped
 from fleet.bridge import keys
 from fleet.bridge.config import BridgeConfig
 from fleet.bridge.counters import Counters
@@ -69,7 +70,6 @@ class Bridge:
     def start(self) -> None:
         import rclpy
         from rclpy.experimental import EventsExecutor
-        from rclpy.signals import SignalHandlerOptions
 
         from fleet.bridge.node import BridgeNode
 
@@ -101,7 +101,7 @@ class Bridge:
             part.start()
 
         self._context = rclpy.Context()
-        rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
+        init_ros(self._context)
         self.node = BridgeNode(
             fleet,
             self.ingest,
@@ -143,15 +143,10 @@ class Bridge:
         )
 
     def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
         # spin_once in a loop, not spin(): EventsExecutor.spin() cannot be ended from another
         # thread (shutdown() and a Future both deadlock in rclpy 9.1), this loop ends on a flag.
         try:
-            while not self._ros_stop.is_set():
-                self._executor.spin_once(timeout_sec=0.2)
-        except ExternalShutdownException:
-            pass
+            spin_until_stopped(self._executor, self._ros_stop, poll_s=0.2)
         except Exception:  # the executor thread dying must stop the process, not leave it deaf
             log.exception("ROS 2 executor failed; stopping the bridge")
             self._stopped.set()
@@ -170,17 +165,12 @@ class Bridge:
         if not self._started:
             return
         self._started = False
-        import rclpy
-
         self.pump.stop()
         self.monitor.stop()
-        # Executor first (it ends spin()), then the node, then the context: shutting the context
-        # down while spinning deadlocks in destroy_node.
+        # The spin loop ends first; shutting the context down while spinning deadlocks.
         self._ros_stop.set()
         self._spin_thread.join(5)
-        self._executor.shutdown(timeout_sec=5)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self._context)
+        shut_down(self._executor, self.node, self._context)
         self.ingest.stop()
         self.hooks.stop()
         self.monitor.flush_counters()

@@ -10,6 +10,7 @@ import time
 
 import pytest
 
+from agent.launch import supervisor as supervisor_module
 from agent.launch.supervisor import Child, Supervisor
 
 SLEEPER = "import time\nprint('ready', flush=True)\nwhile True: time.sleep(0.1)"
@@ -21,6 +22,11 @@ POLITE = (
 STUBBORN = (
     "import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
     "print('ready', flush=True)\nwhile True: time.sleep(0.1)"
+)
+#: Hung so badly that not even SIGABRT ends it (as a process stuck in the kernel would be).
+UNABORTABLE = (
+    "import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+    "signal.signal(signal.SIGABRT, signal.SIG_IGN)\nprint('ready', flush=True)\nwhile True: time.sleep(0.1)"
 )
 
 
@@ -89,9 +95,24 @@ def test_stop_all_interrupts_later_stages_first_and_kills_stragglers() -> None:
     statuses = supervisor.stop_all()
     text = out.getvalue()
     assert text.index("agent      | interrupted") < text.index("sim        | interrupted")
-    assert "stubborn (pid" in text and "killing it" in text
-    assert statuses == {"sim": 0, "agent": 0, "stubborn": -9}
+    assert "stubborn (pid" in text and "aborting it" in text
+    # Aborted, it printed where it hung (faulthandler) before it died of SIGABRT.
+    assert "stubborn   | Fatal Python error: Aborted" in text
+    assert 'stubborn   |   File "<string>", line 4 in <module>' in text
+    assert statuses == {"sim": 0, "agent": 0, "stubborn": -6}
     for child in (sim, agent, stubborn):
         assert child.pid is not None
         with pytest.raises(ProcessLookupError):
             os.kill(child.pid, 0)
+
+
+def test_a_child_that_survives_the_abort_is_killed(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(supervisor_module, "ABORT_WAIT_S", 0.5)
+    out = io.StringIO()
+    supervisor = Supervisor(out=out, grace_s=0.5)
+    child = supervisor.start(_child("hung", UNABORTABLE))
+    _wait_for(out, "hung       | ready")
+    assert supervisor.stop_all() == {"hung": -9}
+    assert child.pid is not None
+    with pytest.raises(ProcessLookupError):
+        os.kill(child.pid, 0)
