@@ -3,13 +3,13 @@
 ``rclpy.init()`` installs signal handlers that shut the context down from rclpy's own signal
 thread, whatever the executor is doing at that moment. The node then fails in the call it was in
 (creating a wait set, taking a message, creating a node during start-up: seen as tracebacks and
-exit status 1 on Ctrl-C) and, now and then, never stops at all: a temperature sensor was still
-running 10 s after Ctrl-C in CI, and the bridge met the same deadlock in ``destroy_node`` when it
-was written. So every Fleetdeck ROS 2 process takes the two signals itself. :class:`StopRequest`
-only records that a stop was asked for; :func:`spin_until_stopped` sees it within ``poll_s``; then
-:func:`shut_down` stops the executor, the node and the context, in that order, from the thread
-that spun them. rclpy is imported lazily so that a process can install its handlers before paying
-for the import.
+exit status 1 on Ctrl-C). The bridge, when it was written, deadlocked in ``destroy_node`` when its
+context was shut down while it spun, and a temperature sensor still running 10 s after Ctrl-C in
+CI was most likely the same. So every Fleetdeck ROS 2 process takes the two signals itself.
+:class:`StopRequest` only records that a stop was asked for; :func:`spin_until_stopped` sees it
+within ``poll_s``; then :func:`shut_down` stops the executor, the node and the context, in that
+order, from the thread that spun them. rclpy is imported lazily so that a process can install its
+handlers before paying for the import.
 """
 
 from __future__ import annotations
