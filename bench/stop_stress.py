@@ -2,22 +2,22 @@
 
     .venv/bin/python bench/stop_stress.py --runs 100 --min-s 0.2 --max-s 2
 
-Starts the sensor the way ``python -m agent.launch`` does (own session, default SIGINT), feeds it
+Starts and stops the sensor through the launcher's own supervisor (own session, default SIGINT), feeds it
 telemetry of its drone at ``--telemetry-hz`` from a node in this process, sends SIGINT after a
 uniformly random delay, and counts the exit statuses: 0 is a clean stop, -2 died of the signal
 before it had installed its handlers, anything else (1: a traceback) is a shutdown race. A process
-still running ``--hang-s`` after the signal counts as hung; its Python stacks (faulthandler, via
-SIGABRT) are printed. Prints one JSON line. Not a test: the outcome is a rate, not a yes or no.
+still running ``--hang-s`` after the signal counts as hung; the supervisor aborts it, so its Python
+stacks are printed. Prints one JSON line. Not a test: the outcome is a rate, not a yes or no.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import os
 import random
 import signal
-import subprocess
 import sys
 import tempfile
 import threading
@@ -28,8 +28,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from agent.launch.supervisor import _prepare_child  # noqa: E402
+from agent.launch.supervisor import Child, Supervisor  # noqa: E402
 from agent.ros_env import apply_defaults  # noqa: E402
+from agent.ros_spin import init_ros  # noqa: E402
 from bench.load_telemetry import message  # noqa: E402
 from tests.isolation import claim_ros_domain  # noqa: E402
 
@@ -39,11 +40,10 @@ SENSOR_YAML = "droneId: stress01\ntelemTopic: /telem\nsensorTopic: /sensors\nrat
 def feed(stop: threading.Event, hz: float) -> None:
     """Publish the sensor's drone's telemetry until ``stop`` is set (own context, no handlers)."""
     import rclpy
-    from rclpy.signals import SignalHandlerOptions
     from std_msgs.msg import String
 
     context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    init_ros(context)
     node = rclpy.create_node("stop_stress_feed", context=context)
     pub = node.create_publisher(String, "/telem", 10)
     out, seq = String(), 0
@@ -56,27 +56,14 @@ def feed(stop: threading.Event, hz: float) -> None:
 
 
 def one_run(config: Path, delay_s: float, hang_s: float) -> tuple[str, str]:
-    """(outcome, last lines of output) for one start and one SIGINT."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "agent.sensors.temperature", "-c", str(config)],
-        cwd=ROOT,
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        env={**os.environ, "PYTHONFAULTHANDLER": "1"},
-        start_new_session=True,
-        preexec_fn=_prepare_child,  # noqa: PLW1509 -- the launcher's own child set-up
-    )
+    """(outcome, output) for one start and one SIGINT, through the launcher's own supervisor."""
+    out = io.StringIO()
+    supervisor = Supervisor(out=out, grace_s=hang_s, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    supervisor.start(Child("sensor", [sys.executable, "-m", "agent.sensors.temperature", "-c", str(config)]))
     time.sleep(delay_s)
-    proc.send_signal(signal.SIGINT)
-    try:
-        out, _ = proc.communicate(timeout=hang_s)
-        outcome = str(proc.returncode)
-    except subprocess.TimeoutExpired:
-        proc.send_signal(signal.SIGABRT)
-        out, _ = proc.communicate()
-        outcome = "hung"
-    return outcome, out.decode(errors="replace")
+    (status,) = supervisor.stop_all().values()
+    # The supervisor aborts (SIGABRT, stacks printed) or kills whatever outlives the grace period.
+    return ("hung" if status in (-signal.SIGABRT, -signal.SIGKILL) else str(status)), out.getvalue()
 
 
 def main() -> None:

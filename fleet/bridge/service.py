@@ -10,7 +10,7 @@ from typing import Any
 
 import redis
 
-from agent.ros_spin import init_ros, shut_down, spin_until_stopped
+from agent.ros_spin import STOP_SIGNALS, init_ros, shut_down, spin_until_stopped
 from fleet.bridge import keys
 from fleet.bridge.config import BridgeConfig
 from fleet.bridge.counters import Counters
@@ -184,7 +184,7 @@ class Bridge:
 
     def run(self) -> None:
         """Start, serve until SIGINT/SIGTERM, stop cleanly."""
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in STOP_SIGNALS:
             signal.signal(sig, self.request_stop)
         self.start()
         calm_gc()  # after start: Django, rclpy and the restored fleet are loaded by now
