@@ -94,26 +94,26 @@ class AgentNode(Node):
         super().destroy_node()
 
 
-def run(drone_id: str, config: AgentConfig, fc: FlightController) -> int:
-    """Spin the node until Ctrl-C or SIGTERM, then stop it in the order of :mod:`agent.ros_spin`."""
-    with StopRequest() as stop:
-        init_ros()
-        node = AgentNode(drone_id, config, fc)
-        executor = _make_executor()
-        executor.add_node(node)
-        log.info(
-            "%s - Agent running: commands on %s, statuses on %s, telemetry on %s every %d ms",
-            drone_id,
-            config.command_topic,
-            config.status_topic,
-            config.telemetry_topic,
-            config.telemetry_rate_ms,
-        )
-        try:
-            spin_until_stopped(executor, stop)
-        finally:
-            log.info("%s - Agent stopping", drone_id)
-            shut_down(executor, node)
+def run(drone_id: str, config: AgentConfig, fc: FlightController, stop: StopRequest) -> int:
+    """Spin the node until ``stop`` is set (SIGINT or SIGTERM, handled by the caller since before
+    start-up), then stop it in the order of :mod:`agent.ros_spin`."""
+    init_ros()
+    node = AgentNode(drone_id, config, fc)
+    executor = _make_executor()
+    executor.add_node(node)
+    log.info(
+        "%s - Agent running: commands on %s, statuses on %s, telemetry on %s every %d ms",
+        drone_id,
+        config.command_topic,
+        config.status_topic,
+        config.telemetry_topic,
+        config.telemetry_rate_ms,
+    )
+    try:
+        spin_until_stopped(executor, stop)
+    finally:
+        log.info("%s - Agent stopping", drone_id)
+        shut_down(executor, node)
     return 0
 
 

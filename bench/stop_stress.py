@@ -1,13 +1,17 @@
-"""Ctrl-C at random moments: how a temperature sensor process ends, over many starts.
+"""Ctrl-C at random moments: how an agent or a temperature sensor process ends, over many starts.
 
-    .venv/bin/python bench/stop_stress.py --runs 100 --min-s 0.2 --max-s 2
+    .venv/bin/python bench/stop_stress.py --process agent --runs 100 --min-s 0 --max-s 2.5
+    .venv/bin/python bench/stop_stress.py --process sensor --runs 100 --min-s 0.2 --max-s 2
 
-Starts and stops the sensor through the launcher's own supervisor (own session, default SIGINT), feeds it
-telemetry of its drone at ``--telemetry-hz`` from a node in this process, sends SIGINT after a
-uniformly random delay, and counts the exit statuses: 0 is a clean stop, -2 died of the signal
-before it had installed its handlers, anything else (1: a traceback) is a shutdown race. A process
-still running ``--hang-s`` after the signal counts as hung; the supervisor aborts it, so its Python
-stacks are printed. Prints one JSON line. Not a test: the outcome is a rate, not a yes or no.
+Starts and stops the process through the launcher's own supervisor, the way the launcher does
+(own session, stop signals held until the process handles them), sends SIGINT after a uniformly
+random delay, and counts how it ended: ``0`` is a clean stop; ``traceback`` any run that printed
+one; ``-2`` died of the signal; ``hung`` still running ``--hang-s`` after the signal (the supervisor
+aborts it, so its Python stacks are printed); any other exit status as itself. An agent flies one
+vehicle of a simulator started for the run; a sensor gets its drone's telemetry at
+``--telemetry-hz`` from a node in this process. Also prints the slowest stop (SIGINT to exit) and
+how many took over a second. Prints one JSON line. Not a test: the outcome is a rate, not a yes or
+no.
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ import tempfile
 import threading
 import time
 from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -32,7 +38,7 @@ from agent.launch.supervisor import Child, Supervisor  # noqa: E402
 from agent.ros_env import apply_defaults  # noqa: E402
 from agent.ros_spin import init_ros  # noqa: E402
 from bench.load_telemetry import message  # noqa: E402
-from tests.isolation import claim_ros_domain  # noqa: E402
+from tests.isolation import claim_ros_domain, free_port, free_port_base  # noqa: E402
 
 SENSOR_YAML = "droneId: stress01\ntelemTopic: /telem\nsensorTopic: /sensors\nrate: 200\n"
 
@@ -55,52 +61,99 @@ def feed(stop: threading.Event, hz: float) -> None:
     rclpy.try_shutdown(context=context)
 
 
-def one_run(config: Path, delay_s: float, hang_s: float) -> tuple[str, str]:
-    """(outcome, output) for one start and one SIGINT, through the launcher's own supervisor."""
+@contextmanager
+def sensor_under_test(workdir: Path, args: argparse.Namespace) -> Iterator[list[str]]:
+    """The sensor's command line, with its drone's telemetry published meanwhile."""
+    config = workdir / "sensor.yml"
+    config.write_text(SENSOR_YAML)
+    stop = threading.Event()
+    feeder = threading.Thread(target=feed, args=(stop, args.telemetry_hz), daemon=True)
+    feeder.start()
+    try:
+        yield [sys.executable, "-m", "agent.sensors.temperature", "-c", str(config)]
+    finally:
+        stop.set()
+        feeder.join(5)
+
+
+@contextmanager
+def agent_under_test(workdir: Path, _args: argparse.Namespace) -> Iterator[list[str]]:
+    """The agent's command line, with a one-vehicle simulator running for it meanwhile."""
+    udp, tcp = free_port_base(1, 1, "udp"), free_port_base(1, 10, "tcp")
+    config = workdir / "agent.yml"
+    config.write_text(f"port: udp://127.0.0.1:{udp}\n")
+    sim_argv = [sys.executable, "-m", "agent.sim", "-n", "1", "--udp-base", str(udp), "--tcp-base", str(tcp)]
+    sim_argv += ["--control-port", str(free_port("tcp"))]
+    simulator = Supervisor(out=io.StringIO(), env=_env())
+    simulator.start_ready(Child("sim", sim_argv, ready="control "), threading.Event())
+    try:
+        yield [sys.executable, "-m", "agent", "stress01", "-c", str(config)]
+    finally:
+        simulator.stop_all()
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(ROOT)}
+
+
+def one_run(argv: list[str], delay_s: float, hang_s: float) -> tuple[str, float, str]:
+    """(outcome, seconds from SIGINT to exit, output) for one start and one SIGINT."""
     out = io.StringIO()
-    supervisor = Supervisor(out=out, grace_s=hang_s, env={**os.environ, "PYTHONPATH": str(ROOT)})
-    supervisor.start(Child("sensor", [sys.executable, "-m", "agent.sensors.temperature", "-c", str(config)]))
+    supervisor = Supervisor(out=out, grace_s=hang_s, env=_env())
+    supervisor.start(Child("proc", argv, hold_signals=True))
     time.sleep(delay_s)
+    sent = time.monotonic()
     (status,) = supervisor.stop_all().values()
+    latency = time.monotonic() - sent
+    output = out.getvalue()
     # The supervisor aborts (SIGABRT, stacks printed) or kills whatever outlives the grace period.
-    return ("hung" if status in (-signal.SIGABRT, -signal.SIGKILL) else str(status)), out.getvalue()
+    if status in (-signal.SIGABRT, -signal.SIGKILL):
+        return "hung", latency, output
+    return ("traceback" if "Traceback" in output else str(status)), latency, output
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--process", choices=["agent", "sensor"], default="sensor")
     parser.add_argument("--runs", type=int, default=100)
     parser.add_argument("--min-s", type=float, default=0.2, help="shortest delay before SIGINT")
     parser.add_argument("--max-s", type=float, default=2.0, help="longest delay before SIGINT")
-    parser.add_argument("--telemetry-hz", type=float, default=200.0)
+    parser.add_argument("--telemetry-hz", type=float, default=200.0, help="sensor only")
     parser.add_argument("--hang-s", type=float, default=5.0, help="still running this long: hung")
     args = parser.parse_args()
     claim = claim_ros_domain()
     os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
     apply_defaults()
     try:
-        outcomes = stress(args)
+        outcomes, slowest, over_1s = stress(args)
     finally:
         claim.release()
-    print(json.dumps({"runs": args.runs, "delay_s": [args.min_s, args.max_s], "outcomes": dict(outcomes)}))
+    summary = {
+        "process": args.process,
+        "runs": args.runs,
+        "delay_s": [args.min_s, args.max_s],
+        "outcomes": dict(outcomes),
+        "slowest_stop_s": round(slowest, 3),
+        "stops_over_1s": over_1s,
+    }
+    print(json.dumps(summary))
 
 
-def stress(args: argparse.Namespace) -> Counter[str]:
-    stop = threading.Event()
-    feeder = threading.Thread(target=feed, args=(stop, args.telemetry_hz), daemon=True)
-    feeder.start()
+def stress(args: argparse.Namespace) -> tuple[Counter[str], float, int]:
     outcomes: Counter[str] = Counter()
-    with tempfile.TemporaryDirectory(prefix="stop-stress-") as workdir:
-        config = Path(workdir) / "sensor.yml"
-        config.write_text(SENSOR_YAML)
+    slowest, over_1s = 0.0, 0
+    under_test = agent_under_test if args.process == "agent" else sensor_under_test
+    with tempfile.TemporaryDirectory(prefix="stop-stress-") as tmp, under_test(Path(tmp), args) as argv:
         for run in range(args.runs):
-            outcome, output = one_run(config, random.uniform(args.min_s, args.max_s), args.hang_s)
+            delay = random.uniform(args.min_s, args.max_s)
+            outcome, latency, output = one_run(argv, delay, args.hang_s)
             outcomes[outcome] += 1
-            if outcome != "0":
+            slowest, over_1s = max(slowest, latency), over_1s + (latency > 1.0)
+            if outcome != "0" or latency > 1.0:
                 tail = "\n  ".join(output.splitlines()[-(40 if outcome == "hung" else 3) :])
-                print(f"run {run}: {outcome}\n  {tail}", file=sys.stderr, flush=True)
-    stop.set()
-    feeder.join(5)
-    return outcomes
+                report = f"run {run} (SIGINT at {delay:.3f} s): {outcome}, stopped in {latency:.2f} s"
+                print(f"{report}\n  {tail}", file=sys.stderr, flush=True)
+    return outcomes, slowest, over_1s
 
 
 if __name__ == "__main__":

@@ -1,12 +1,15 @@
-"""``python -m webapp.run [--host H] [--port P] [launcher options]``: the whole ground station with a
-simulated fleet on one machine (what ``./fleetdeck run`` calls).
+"""``python -m webapp.run [--host H] [--port P] [--no-fleet] [launcher options]``: the whole ground
+station with a simulated fleet on one machine (what ``./fleetdeck run`` calls).
 
 In order: a Redis (``REDIS_URL`` if set, else a private one, exported to every process), the
-database migrations, the operator account (created on first run), then honcho runs the Procfile
-written to ``var/run/Procfile``: the ASGI web server (daphne), the fleet bridge, a Celery worker
-and the simulated fleet (``python -m agent.launch``, by default ``-n 3 --sensor``). Once the web
-server answers, it prints the URL and how to log in. Ctrl-C (or SIGTERM) stops everything: honcho
-stops its processes (SIGTERM, SIGKILL after 5 s), then the private Redis is stopped.
+database migrations and the operator account (created on first run); then the launcher's
+supervisor (:mod:`agent.launch.supervisor`) runs the ASGI web server (daphne), the fleet bridge, a
+Celery worker and the simulated fleet: its simulator and, once that listens, one agent per drone
+(by default ``-n 3 --sensor``: also one temperature sensor per drone). A process that dies is
+restarted with back-off, logged, while the others go on. Once the web server answers, it prints
+the URL and how to log in. SIGINT (Ctrl-C, or sent to this process alone) and SIGTERM stop
+everything alike: the web server and the worker first, then the fleet, then the bridge; the
+private Redis last, at exit.
 """
 
 from __future__ import annotations
@@ -15,22 +18,34 @@ import argparse
 import json
 import os
 import secrets
-import shlex
 import signal
 import socket
-import subprocess
 import sys
+import tempfile
 import threading
 import time
 import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
+
+from agent.launch.fleet import (
+    STAGE_SENSOR,
+    STAGE_SIMULATOR,
+    PreparedFleet,
+    add_fleet_arguments,
+    check_fleet_arguments,
+    prepare_fleet,
+    start_fleet,
+)
+from agent.launch.plan import LaunchError
+from agent.launch.supervisor import Child, Supervisor
+from agent.ros_env import apply_defaults
+from agent.ros_spin import StopRequest
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FLEET = ["-n", "3", "--sensor"]
-#: Under honcho's 5 s between SIGTERM and SIGKILL, so the launcher stops its agents itself.
-FLEET_GRACE_S = "4"
+#: Seconds a process gets to stop after SIGINT when there is no fleet (whose ``--grace`` says it).
+DEFAULT_GRACE_S = 10.0
 OPERATOR_ENV = "FLEETDECK_OPERATOR"
 PASSWORD_ENV = "FLEETDECK_OPERATOR_PASSWORD"
 
@@ -127,19 +142,27 @@ def prepare_database(var_dir: Path) -> Operator:
     return Operator(username, password, token.key, created)
 
 
-def procfile(host: str, port: int, fleet: list[str] | None) -> str:
-    """One line per process; ``exec`` so that honcho's signals reach the program, not a shell."""
-    python = shlex.quote(sys.executable)
-    lines = {
-        "web": f"exec {python} -m daphne -b {shlex.quote(host)} -p {port} webapp.asgi:application",
-        "bridge": f"exec {python} manage.py fleet_bridge",
-        "worker": f"exec {python} -m celery -A webapp worker --concurrency 2 --loglevel INFO",
-    }
-    if fleet is not None:
-        if "--grace" not in fleet:
-            fleet = [*fleet, "--grace", FLEET_GRACE_S]
-        lines["fleet"] = f"exec {python} -m agent.launch {shlex.join(fleet)}"
-    return "".join(f"{name}: {command}\n" for name, command in lines.items())
+#: Shutdown order (higher first): no new requests or missions, then the fleet, then the bridge
+#: that records it going; the fleet's own stages lie in between.
+STAGE_BRIDGE = STAGE_SIMULATOR - 1
+STAGE_WORKER = STAGE_SENSOR + 1
+STAGE_WEB = STAGE_WORKER + 1
+
+
+def ground_children(host: str, port: int) -> list[Child]:
+    """The ground station's own processes; the fleet's come from :mod:`agent.launch.fleet`."""
+    python = sys.executable
+    return [
+        Child(
+            "web", [python, "-m", "daphne", "-b", host, "-p", str(port), "webapp.asgi:application"], STAGE_WEB
+        ),
+        Child("bridge", [python, "manage.py", "fleet_bridge"], STAGE_BRIDGE),
+        Child(
+            "worker",
+            [python, "-m", "celery", "-A", "webapp", "worker", "--concurrency", "2", "--loglevel", "INFO"],
+            STAGE_WORKER,
+        ),
+    ]
 
 
 def banner(url: str, operator: Operator, redis_url: str) -> str:
@@ -184,38 +207,52 @@ def announce_when_up(url: str, text: str, stop: threading.Event, timeout_s: floa
 
 
 def main(argv: list[str] | None = None) -> int:
-    args, fleet = parse_args(argv)
-    check_port_free(args.host, args.port)
-    os.chdir(ROOT)
-    redis_url = start_redis()
-    say(f"Redis at {redis_url}")
-    from webapp.settings import VAR_DIR
+    with StopRequest() as stop:  # from the start: a stop during a migration waits for its end
+        args, fleet_argv = parse_args(argv)
+        fleet_args = None if args.no_fleet else parse_fleet_args(fleet_argv)
+        check_port_free(args.host, args.port)
+        with tempfile.TemporaryDirectory(prefix="fleetdeck-fleet-") as workdir:
+            try:
+                fleet = None if fleet_args is None else prepare_fleet(fleet_args, Path(workdir))
+            except LaunchError as exc:
+                sys.stderr.write(f"fleetdeck: {exc}\n")
+                return 2
+            os.chdir(ROOT)
+            redis_url = start_redis()
+            say(f"Redis at {redis_url}")
+            from webapp.settings import VAR_DIR
 
-    operator = prepare_database(VAR_DIR)
-    run_dir = VAR_DIR / "run"
-    run_dir.mkdir(parents=True, exist_ok=True)
-    path = run_dir / "Procfile"
-    path.write_text(procfile(args.host, args.port, None if args.no_fleet else fleet))
-    say(f"starting the processes of {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}")
+            operator = None if stop.is_set() else prepare_database(VAR_DIR)
+            if operator is None or stop.is_set():
+                say(f"stopped by {stop.name()} before the ground station started")
+                return 0
+            return serve(args, fleet, banner(f"http://{args.host}:{args.port}", operator, redis_url), stop)
 
+
+def parse_fleet_args(argv: list[str]) -> argparse.Namespace:
+    """The launcher's options, as ``python -m agent.launch`` takes them."""
+    parser = argparse.ArgumentParser(prog="./fleetdeck run", description="the simulated fleet")
+    add_fleet_arguments(parser)
+    args = parser.parse_args(argv)
+    check_fleet_arguments(parser, args)
+    return args
+
+
+def serve(args: argparse.Namespace, fleet: PreparedFleet | None, text: str, stop: StopRequest) -> int:
+    """Run the ground station's processes and the fleet under one supervisor until ``stop``."""
+    apply_defaults()  # inherited by every child
+    grace_s = fleet.args.grace if fleet is not None else DEFAULT_GRACE_S
+    supervisor = Supervisor(grace_s=grace_s, name="fleetdeck")
     url = f"http://{args.host}:{args.port}"
-    honcho = subprocess.Popen([sys.executable, "-m", "honcho", "-f", str(path), "-d", str(ROOT), "start"])
-    stop = threading.Event()
 
-    def forward(signum: int, frame: FrameType | None) -> None:
-        # Ctrl-C reaches honcho directly (same process group); SIGTERM sent to us is passed on.
-        stop.set()
-        if signum == signal.SIGTERM and honcho.poll() is None:
-            honcho.send_signal(signal.SIGTERM)
+    def start() -> None:
+        for child in ground_children(args.host, args.port):
+            supervisor.start(child)
+        if fleet is not None:
+            start_fleet(supervisor, fleet, stop)
+        threading.Thread(target=announce_when_up, args=(url, text, stop), daemon=True).start()
 
-    signal.signal(signal.SIGINT, forward)
-    signal.signal(signal.SIGTERM, forward)
-    announce = (url, banner(url, operator, redis_url), stop)
-    threading.Thread(target=announce_when_up, args=announce, daemon=True).start()
-    status = honcho.wait()
-    stop.set()
-    say("stopped" if status in (0, 130, 143, -2, -15) else f"honcho exited with status {status}")
-    return 0 if status in (0, 130, 143, -2, -15) else 1
+    return supervisor.run(start, stop, "the ground station")
 
 
 if __name__ == "__main__":

@@ -21,6 +21,8 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink import mavutil
 
+from agent.local_ports import bind_udp_exclusive
+
 #: Our own MAVLink identity: a companion computer, distinct from a GCS (255) and the autopilot (1).
 OUR_SYSTEM_ID = 245
 OUR_COMPONENT_ID = mavutil.mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
@@ -116,6 +118,15 @@ def parse_url(url: str) -> LinkAddress:
     raise ValueError(f"unsupported scheme {scheme!r} in {url!r}: expected udp, tcp or serial")
 
 
+def check_local_port(url: str) -> None:
+    """Raise :class:`~agent.local_ports.PortInUse` when ``url`` listens on a local port (``udp://``)
+    that another process already holds, so that the agent refuses to start rather than share it;
+    another OSError when the port cannot be bound at all (an address that is not this host's)."""
+    address = parse_url(url)
+    if address.kind == "udp":
+        bind_udp_exclusive(address.host, address.port).close()
+
+
 class _TcpLink(mavutil.mavtcp):
     """pymavlink's TCP client, except that EOF raises instead of printing and spinning, so the
     reader can back off and reconnect on its own schedule."""
@@ -135,18 +146,43 @@ class _TcpLink(mavutil.mavtcp):
             raise LinkClosed(f"TCP send failed: {exc}") from exc
 
 
+class _UdpListener(mavutil.mavudp):
+    """pymavlink's UDP server (``udpin``), except that its port is bound without SO_REUSEADDR: with
+    it a second listener on the same port binds too and takes some of the datagrams (see
+    :mod:`agent.local_ports`), so two agents would silently share one vehicle. A port already taken
+    raises :class:`~agent.local_ports.PortInUse`. The attributes are the ones ``mavudp.__init__``
+    sets for a server."""
+
+    def __init__(self, host: str, port: int, source_system: int, source_component: int) -> None:
+        self.port = bind_udp_exclusive(host, port)
+        self.port.setblocking(False)
+        self.udp_server = True
+        self.broadcast = False
+        self.last_address = None
+        self.timeout = 0
+        self.clients: set[tuple[str, int]] = set()
+        self.clients_last_alive: dict[tuple[str, int], float] = {}
+        self.resolved_destination_addr = None
+        mavutil.set_close_on_exec(self.port.fileno())
+        mavutil.mavfile.__init__(
+            self,
+            self.port.fileno(),
+            f"{host}:{port}",
+            source_system=source_system,
+            source_component=source_component,
+            input=True,
+        )
+
+
 def open_link(
     address: LinkAddress,
     source_system: int = OUR_SYSTEM_ID,
     source_component: int = OUR_COMPONENT_ID,
 ) -> mavutil.mavfile:
-    """Open ``address``; raises OSError when it cannot (nobody listening, device missing, port taken)."""
+    """Open ``address``; raises OSError when it cannot (nobody listening, device missing), and its
+    subclass :class:`~agent.local_ports.PortInUse` when a UDP port is already bound."""
     if address.kind == "udp":
-        return mavutil.mavlink_connection(
-            f"udpin:{address.host}:{address.port}",
-            source_system=source_system,
-            source_component=source_component,
-        )
+        return _UdpListener(address.host, address.port, source_system, source_component)
     if address.kind == "tcp":
         host = socket.gethostbyname(address.host)
         return _TcpLink(

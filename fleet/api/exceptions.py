@@ -37,8 +37,10 @@ class BridgeUnavailable(APIException):
     status_code = status.HTTP_503_SERVICE_UNAVAILABLE
     default_code = "bridge_not_running"
     default_detail = (
-        "the fleet bridge is not running (no heartbeat in Redis): commands cannot reach the drones; "
-        "start it with `manage.py fleet_bridge`"
+        "the fleet bridge is not running (no heartbeat in Redis): commands cannot reach the drones. "
+        "Under `./fleetdeck run` it is restarted within seconds (its output says when): send the "
+        "command again then. Otherwise start `python manage.py fleet_bridge` (or have your service "
+        "manager restart it)"
     )
 
 

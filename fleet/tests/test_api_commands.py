@@ -180,6 +180,7 @@ def test_a_stopped_bridge_is_503(operator: APIClient, ready: FleetSeed) -> None:
     response = _post(operator, ARM)
     assert response.status_code == 503
     assert response.json()["code"] == "bridge_not_running"
+    assert "`./fleetdeck run` it is restarted" in response.json()["detail"]  # what the operator can do
     assert pushed_commands(ready.redis) == []
 
 

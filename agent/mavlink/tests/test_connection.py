@@ -7,7 +7,8 @@ import socket
 
 import pytest
 
-from agent.mavlink.connection import LinkAddress, open_link, parse_url
+from agent.local_ports import PortInUse
+from agent.mavlink.connection import LinkAddress, check_local_port, mavutil, open_link, parse_url
 
 
 @pytest.mark.parametrize(
@@ -80,3 +81,51 @@ def test_it_raises_oserror_when_no_tcp_server_listens() -> None:
     port = _free_port(socket.SOCK_STREAM)
     with pytest.raises(OSError):
         open_link(parse_url(f"tcp://127.0.0.1:{port}"))
+
+
+def _reuse_socket() -> socket.socket:
+    """A UDP socket as pymavlink's ``udpin`` makes it: with SO_REUSEADDR."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    return sock
+
+
+def test_a_second_listener_cannot_share_the_udp_port_of_a_link() -> None:
+    port = _free_port(socket.SOCK_DGRAM)
+    conn = open_link(parse_url(f"udp://127.0.0.1:{port}"))
+    try:
+        with _reuse_socket() as other, pytest.raises(OSError):
+            other.bind(("127.0.0.1", port))  # would share the port (and the vehicle) with SO_REUSEADDR
+        with pytest.raises(PortInUse, match=f"UDP 127.0.0.1:{port} is already in use by another process"):
+            open_link(parse_url(f"udp://127.0.0.1:{port}"))
+    finally:
+        conn.close()
+
+
+def test_a_link_refuses_a_udp_port_another_listener_holds() -> None:
+    with _reuse_socket() as other:
+        other.bind(("127.0.0.1", 0))
+        port = other.getsockname()[1]
+        with pytest.raises(PortInUse):
+            open_link(parse_url(f"udp://127.0.0.1:{port}"))
+        with pytest.raises(PortInUse):
+            check_local_port(f"udp://127.0.0.1:{port}")
+
+
+def test_a_udp_link_still_receives_and_sends_mavlink() -> None:
+    port = _free_port(socket.SOCK_DGRAM)
+    conn = open_link(parse_url(f"udp://127.0.0.1:{port}"))
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as vehicle:
+            vehicle.bind(("127.0.0.1", 0))
+            vehicle.settimeout(5)
+            sender = mavutil.mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+            heartbeat = sender.heartbeat_encode(2, 12, 0, 0, 4).pack(sender)
+            vehicle.sendto(heartbeat, ("127.0.0.1", port))
+            msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=5)
+            assert msg is not None and msg.get_srcSystem() == 1
+            conn.mav.ping_send(0, 0, 0, 0)  # answers the peer it heard from
+            data, _ = vehicle.recvfrom(1024)
+            assert data[0] == 0xFD  # a MAVLink 2 frame
+    finally:
+        conn.close()
