@@ -2,6 +2,8 @@
 
     .venv/bin/python bench/stop_stress.py --process agent --runs 100 --min-s 0 --max-s 2.5
     .venv/bin/python bench/stop_stress.py --process sensor --runs 100 --min-s 0.2 --max-s 2
+    git archive COMMIT | tar -x -C /tmp/old && \
+    .venv/bin/python bench/stop_stress.py --process agent --tree /tmp/old --no-hold
 
 Starts and stops the process through the launcher's own supervisor, the way the launcher does
 (own session, stop signals held until the process handles them), sends SIGINT after a uniformly
@@ -10,8 +12,10 @@ one; ``-2`` died of the signal; ``hung`` still running ``--hang-s`` after the si
 aborts it, so its Python stacks are printed); any other exit status as itself. An agent flies one
 vehicle of a simulator started for the run; a sensor gets its drone's telemetry at
 ``--telemetry-hz`` from a node in this process. Also prints the slowest stop (SIGINT to exit) and
-how many took over a second. Prints one JSON line. Not a test: the outcome is a rate, not a yes or
-no.
+how many took over a second. ``--tree`` runs the processes from another checkout (an older commit,
+to compare); ``--no-hold`` starts them with their stop signals not held, as a program started by
+hand or by another supervisor gets them (and as the launcher did before it held them). Prints one
+JSON line. Not a test: the outcome is a rate, not a yes or no.
 """
 
 from __future__ import annotations
@@ -93,14 +97,14 @@ def agent_under_test(workdir: Path, _args: argparse.Namespace) -> Iterator[list[
 
 
 def _env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT)}
+    return {**os.environ, "PYTHONPATH": os.getcwd()}  # the checkout of --tree (``-m`` looks there first)
 
 
-def one_run(argv: list[str], delay_s: float, hang_s: float) -> tuple[str, float, str]:
+def one_run(argv: list[str], delay_s: float, args: argparse.Namespace) -> tuple[str, float, str]:
     """(outcome, seconds from SIGINT to exit, output) for one start and one SIGINT."""
     out = io.StringIO()
-    supervisor = Supervisor(out=out, grace_s=hang_s, env=_env())
-    supervisor.start(Child("proc", argv, hold_signals=True))
+    supervisor = Supervisor(out=out, grace_s=args.hang_s, env=_env())
+    supervisor.start(Child("proc", argv, hold_signals=not args.no_hold))
     time.sleep(delay_s)
     sent = time.monotonic()
     (status,) = supervisor.stop_all().values()
@@ -120,7 +124,10 @@ def main() -> None:
     parser.add_argument("--max-s", type=float, default=2.0, help="longest delay before SIGINT")
     parser.add_argument("--telemetry-hz", type=float, default=200.0, help="sensor only")
     parser.add_argument("--hang-s", type=float, default=5.0, help="still running this long: hung")
+    parser.add_argument("--tree", type=Path, default=ROOT, help="checkout to run the processes from")
+    parser.add_argument("--no-hold", action="store_true", help="do not hold the stop signals at start")
     args = parser.parse_args()
+    os.chdir(args.tree)
     claim = claim_ros_domain()
     os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
     apply_defaults()
@@ -130,6 +137,8 @@ def main() -> None:
         claim.release()
     summary = {
         "process": args.process,
+        "tree": str(args.tree),
+        "held": not args.no_hold,
         "runs": args.runs,
         "delay_s": [args.min_s, args.max_s],
         "outcomes": dict(outcomes),
@@ -146,7 +155,7 @@ def stress(args: argparse.Namespace) -> tuple[Counter[str], float, int]:
     with tempfile.TemporaryDirectory(prefix="stop-stress-") as tmp, under_test(Path(tmp), args) as argv:
         for run in range(args.runs):
             delay = random.uniform(args.min_s, args.max_s)
-            outcome, latency, output = one_run(argv, delay, args.hang_s)
+            outcome, latency, output = one_run(argv, delay, args)
             outcomes[outcome] += 1
             slowest, over_1s = max(slowest, latency), over_1s + (latency > 1.0)
             if outcome != "0" or latency > 1.0:

@@ -211,9 +211,11 @@ def main(argv: list[str] | None = None) -> int:
         args, fleet_argv = parse_args(argv)
         fleet_args = None if args.no_fleet else parse_fleet_args(fleet_argv)
         check_port_free(args.host, args.port)
-        with tempfile.TemporaryDirectory(prefix="fleetdeck-fleet-") as workdir:
+        with tempfile.TemporaryDirectory(prefix="fleetdeck-fleet-") as tmp:
             try:
-                fleet = None if fleet_args is None else prepare_fleet(fleet_args, Path(workdir))
+                fleet = (
+                    None if fleet_args is None else prepare_fleet(fleet_args, fleet_args.workdir or Path(tmp))
+                )
             except LaunchError as exc:
                 sys.stderr.write(f"fleetdeck: {exc}\n")
                 return 2

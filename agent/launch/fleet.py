@@ -94,6 +94,7 @@ class PreparedFleet:
 def prepare_fleet(args: argparse.Namespace, workdir: Path) -> PreparedFleet:
     """Plan the fleet and write its files; raises :class:`LaunchError` before anything runs."""
     plan, ports = make_plan(args)
+    workdir = workdir.resolve()  # the children may run from another directory
     return PreparedFleet(plan, ports, write_configs(plan, workdir, args.sensor), workdir, args)
 
 

@@ -11,20 +11,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def _agent_on(tmp_path: Path, config: str) -> subprocess.CompletedProcess[str]:
+    """``python -m agent drone01`` with ``config`` as its file, to its end."""
+    cfg = tmp_path / "cfg.yml"
+    cfg.write_text(config)
+    argv = [sys.executable, "-m", "agent", "drone01", "-c", str(cfg)]
+    return subprocess.run(argv, check=False, cwd=ROOT, capture_output=True, text=True, timeout=60)
+
+
 def test_it_exits_with_status_1_when_no_flight_controller_answers(tmp_path: Path) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.bind(("127.0.0.1", 0))  # a port nobody sends to
         port = sock.getsockname()[1]
-    cfg = tmp_path / "cfg.yml"
-    cfg.write_text(f"port: udp://127.0.0.1:{port}\nconnectTimeoutS: 0.5\n")
-    result = subprocess.run(
-        [sys.executable, "-m", "agent", "drone01", "-c", str(cfg)],
-        check=False,
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    result = _agent_on(tmp_path, f"port: udp://127.0.0.1:{port}\nconnectTimeoutS: 0.5\n")
     assert result.returncode == 1
     last = result.stderr.strip().splitlines()[-1]
     assert last == f"agent: drone01: no flight controller on udp://127.0.0.1:{port} within 0.5 s"
@@ -37,16 +36,7 @@ def test_it_refuses_a_udp_port_another_listener_holds_instead_of_sharing_its_veh
         other.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         other.bind(("127.0.0.1", 0))
         port = other.getsockname()[1]
-        cfg = tmp_path / "cfg.yml"
-        cfg.write_text(f"port: udp://127.0.0.1:{port}\nconnectTimeoutS: 30\n")
-        result = subprocess.run(
-            [sys.executable, "-m", "agent", "drone01", "-c", str(cfg)],
-            check=False,
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
+        result = _agent_on(tmp_path, f"port: udp://127.0.0.1:{port}\nconnectTimeoutS: 30\n")
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
         f"agent: cannot open port 'udp://127.0.0.1:{port}': "
