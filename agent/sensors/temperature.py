@@ -117,8 +117,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     apply_defaults()
     with StopRequest() as stop:
-        from rclpy.executors import SingleThreadedExecutor
-
+        with stop.exiting_at_once("temperature sensor"):  # nothing to wind down while importing rclpy
+            from rclpy.executors import SingleThreadedExecutor
         init_ros()
         node = _build_node(config)
         executor = SingleThreadedExecutor()
