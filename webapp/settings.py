@@ -179,6 +179,12 @@ REST_FRAMEWORK = {
     ],
     "DEFAULT_PERMISSION_CLASSES": ["fleet.api.permissions.IsViewer"],
     "EXCEPTION_HANDLER": "fleet.api.exceptions.handle_exception",
+    # JSON from outside by the protocol's rules: a key given twice, a lone surrogate ... is a 400.
+    "DEFAULT_PARSER_CLASSES": [
+        "fleet.api.parsers.StrictJSONParser",
+        "rest_framework.parsers.FormParser",
+        "rest_framework.parsers.MultiPartParser",
+    ],
     "DEFAULT_THROTTLE_RATES": {
         # Per user (per address when anonymous) on POST /api/drones/{id}/cmd.
         "drone-commands": _throttle_rate("FLEETDECK_CMD_THROTTLE", "30/second"),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from functools import cache
 from typing import Any
@@ -18,10 +19,14 @@ from agent.protocol import schemas
 
 
 class ProtocolError(ValueError):
-    """A message that does not follow the protocol; ``errors`` maps a field path to messages."""
+    """A message that does not follow the protocol; ``errors`` maps a field path to messages and
+    ``code`` says which rule it broke (the bridge counts dropped messages by it): ``oversized``,
+    ``encoding``, ``invalid_json``, ``duplicate_key``, ``too_deep``, ``invalid_text``,
+    ``non_finite``, ``not_object``, or ``schema``."""
 
-    def __init__(self, errors: dict[str, list[str]]):
+    def __init__(self, errors: dict[str, list[str]], code: str = "schema"):
         self.errors = errors
+        self.code = code
         super().__init__("; ".join(f"{k}: {', '.join(v)}" for k, v in errors.items()))
 
 
@@ -61,36 +66,105 @@ def _field_errors(validator: Draft202012Validator, obj: Any) -> dict[str, list[s
     return errors
 
 
-def _reject_non_finite(obj: Any, path: str = "") -> None:
-    """JSON has no NaN/Infinity, but Python's parser accepts them: a NaN latitude must never fly."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        raise ProtocolError({path or "message": ["must be a finite number"]})
-    if isinstance(obj, dict):
-        for key, value in obj.items():
-            _reject_non_finite(value, f"{path}.{key}" if path else str(key))
-    elif isinstance(obj, list):
-        for i, value in enumerate(obj):
-            _reject_non_finite(value, f"{path}.{i}" if path else str(i))
+#: A UTF-16 surrogate code point: JSON's ``\ud800`` escape yields one alone, which is not a Unicode
+#: character, cannot be encoded as UTF-8 and fails whatever stores or forwards the string later.
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def _text_problem(text: str) -> str | None:
+    match = _SURROGATE.search(text)
+    if match is None:
+        return None
+    return (
+        f"holds the lone surrogate {ascii(match.group())[1:-1]} at character {match.start()}, "
+        "which is not a Unicode character (strings must be valid Unicode text)"
+    )
+
+
+def check_values(obj: Any) -> None:
+    """Refuse what JSON Schema does not see: strings (keys included) that are not valid Unicode
+    text, numbers that are not finite (Python's parser accepts NaN; a NaN latitude must never
+    fly), and nesting deeper than ``MAX_NESTING_DEPTH``. Walks with its own stack, so a deeply
+    nested value is refused rather than exhausting the interpreter's."""
+    stack: list[tuple[Any, str, int]] = [(obj, "", 1)]
+    while stack:
+        value, path, depth = stack.pop()
+        if isinstance(value, str):
+            if (problem := _text_problem(value)) is not None:
+                raise ProtocolError({path or "message": [problem]}, "invalid_text")
+        elif isinstance(value, float):
+            if not math.isfinite(value):
+                raise ProtocolError({path or "message": ["must be a finite number"]}, "non_finite")
+        elif isinstance(value, (dict, list)):
+            if depth > schemas.MAX_NESTING_DEPTH:
+                raise _too_deep(path.split(".", 1)[0])  # the field, not a path of 32 indexes
+            if isinstance(value, dict):
+                for key, item in value.items():
+                    name = str(key)
+                    if (problem := _text_problem(name)) is not None:
+                        raise ProtocolError({path or "message": [f"a key {problem}"]}, "invalid_text")
+                    stack.append((item, f"{path}.{name}" if path else name, depth + 1))
+            else:
+                stack.extend(
+                    (item, f"{path}.{i}" if path else str(i), depth + 1) for i, item in enumerate(value)
+                )
+
+
+def _too_deep(path: str = "") -> ProtocolError:
+    return ProtocolError(
+        {path or "message": [f"nested more than {schemas.MAX_NESTING_DEPTH} levels deep"]}, "too_deep"
+    )
+
+
+def unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook``: an object naming a key twice is refused, not read as its last value
+    (``{"cmd": "land", "cmd": "arm"}`` must not arm a drone some readers would land)."""
+    obj = dict(pairs)
+    if len(obj) != len(pairs):
+        seen: set[str] = set()
+        for key, _ in pairs:
+            if key in seen:
+                raise ProtocolError({key: ["this key is given more than once"]}, "duplicate_key")
+            seen.add(key)
+    return obj
+
+
+def parse(raw: str | bytes, max_bytes: int = schemas.MAX_MESSAGE_BYTES) -> Any:
+    """Parse JSON from outside: at most ``max_bytes``, UTF-8, no key given twice, then the rules
+    of :func:`check_values`. Any JSON value; :func:`loads` also requires an object."""
+    if len(raw) > max_bytes:
+        raise ProtocolError(
+            {"message": [f"{len(raw)} bytes exceeds the {max_bytes}-byte limit"]}, "oversized"
+        )
+    if isinstance(raw, (bytes, bytearray)):
+        # json.loads would decode bytes with "surrogatepass", letting encoded surrogates through.
+        try:
+            raw = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ProtocolError({"message": [f"not UTF-8: {exc}"]}, "encoding") from None
+    try:
+        obj = json.loads(raw, object_pairs_hook=unique_keys)
+    except ProtocolError:
+        raise
+    except RecursionError:  # deeper than the parser's own stack allows: far beyond the limit
+        raise _too_deep() from None
+    except ValueError as exc:
+        raise ProtocolError({"message": [f"invalid JSON: {exc}"]}, "invalid_json") from None
+    check_values(obj)
+    return obj
 
 
 def loads(raw: str | bytes) -> dict[str, Any]:
-    """Parse one message: bounded size, valid JSON, a JSON object, finite numbers only."""
-    if len(raw) > schemas.MAX_MESSAGE_BYTES:
-        raise ProtocolError(
-            {"message": [f"{len(raw)} bytes exceeds the {schemas.MAX_MESSAGE_BYTES}-byte limit"]}
-        )
-    try:
-        obj = json.loads(raw)
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise ProtocolError({"message": [f"invalid JSON: {exc}"]}) from None
+    """Parse one message: the rules of :func:`parse`, and a JSON object."""
+    obj = parse(raw)
     if not isinstance(obj, dict):
-        raise ProtocolError({"message": ["must be a JSON object"]})
-    _reject_non_finite(obj)
+        raise ProtocolError({"message": ["must be a JSON object"]}, "not_object")
     return obj
 
 
 def validate(kind: str, obj: Any) -> dict[str, Any]:
     """Check a telemetry, status, sensor or heartbeat message; returns it unchanged."""
+    check_values(obj)
     errors = _field_errors(_validator(kind), obj)
     if errors:
         raise ProtocolError(errors)
@@ -102,7 +176,8 @@ def validate_command(obj: Any, *, body_only: bool = False) -> dict[str, Any]:
     parameters of that command. ``body_only`` validates what an API client sends, which has no
     ``droneId`` nor ``timestamp`` yet."""
     if not isinstance(obj, dict):
-        raise ProtocolError({"message": ["must be a JSON object"]})
+        raise ProtocolError({"message": ["must be a JSON object"]}, "not_object")
+    check_values(obj)
     envelope = obj if not body_only else {"droneId": "x", "timestamp": 0, **obj}
     errors = _field_errors(_validator("command_envelope"), envelope)
     if errors:
@@ -123,5 +198,6 @@ def decode(kind: str, raw: str | bytes) -> dict[str, Any]:
 
 
 def encode(obj: dict[str, Any]) -> str:
-    """Serialise a message compactly; NaN is refused rather than sent."""
+    """Serialise a message compactly; what :func:`check_values` refuses is refused, not sent."""
+    check_values(obj)
     return json.dumps(obj, separators=(",", ":"), allow_nan=False)

@@ -12,6 +12,10 @@ from typing import Any
 
 #: Largest JSON payload accepted on any topic, in bytes; larger messages are dropped and counted.
 MAX_MESSAGE_BYTES = 64 * 1024
+#: Deepest nesting of arrays and objects accepted (the message object itself is level 1). The
+#: deepest message of the protocol has 3 levels; a sensor's ``value`` may nest, but not without end:
+#: thousands of nested arrays fit in 64 KiB and would exhaust a recursive reader's stack.
+MAX_NESTING_DEPTH = 32
 
 #: ``(?![\s\S])`` instead of ``$``: Python's ``$`` also matches before a trailing newline, so
 #: "drone01\n" would pass; the lookahead means "end of string" in both ECMA and Python regexes.

@@ -37,7 +37,9 @@ COMMON_PARAMETERS = frozenset({"format"})
 
 
 class QuerySerializer(serializers.Serializer):
-    """Base of the query serializers: refuses parameters it does not declare."""
+    """Base of the query serializers: refuses parameters it does not declare, and empty values
+    (DRF reads ``?wait=`` on an optional field as if the parameter were absent: a client that
+    meant to wait would get an answer that did not)."""
 
     def validate(self, attrs: dict[str, Any]) -> dict[str, Any]:
         unknown = sorted(set(self.initial_data) - set(self.fields) - COMMON_PARAMETERS)
@@ -47,6 +49,12 @@ class QuerySerializer(serializers.Serializer):
                     name: [f"unknown query parameter; expected one of {sorted(self.fields)}"]
                     for name in unknown
                 }
+            )
+        values = getattr(self.initial_data, "getlist", lambda name: [self.initial_data[name]])
+        empty = sorted(name for name in self.fields if name in self.initial_data and "" in values(name))
+        if empty:
+            raise serializers.ValidationError(
+                {name: ["must not be empty: give a value or leave the parameter out"] for name in empty}
             )
         return attrs
 

@@ -56,18 +56,35 @@ def _reject_constant(text: str) -> Any:
 
 
 def parse(raw: str) -> dict[str, Any]:
-    """Size, JSON, object, finite numbers: the rules of ``codec.loads``, refusing non-finite
-    numbers inside the parser instead of walking the result again."""
+    """Size, JSON, object, no key given twice, finite numbers, valid text, bounded nesting: the
+    rules of ``codec.loads``, refusing non-finite numbers inside the parser instead of walking the
+    result again."""
     if len(raw) > schemas.MAX_MESSAGE_BYTES:
         raise Dropped("oversized", f"{len(raw)} bytes exceeds the {schemas.MAX_MESSAGE_BYTES}-byte limit")
     try:
-        obj = json.loads(raw, parse_float=_finite_float, parse_constant=_reject_constant)
+        obj = json.loads(
+            raw,
+            parse_float=_finite_float,
+            parse_constant=_reject_constant,
+            object_pairs_hook=codec.unique_keys,
+        )
     except _NonFinite as exc:
         raise Dropped("non_finite", f"non-finite number {exc}") from None
-    except (ValueError, RecursionError) as exc:
+    except codec.ProtocolError as exc:
+        raise Dropped(exc.code, str(exc)) from None
+    except RecursionError:
+        raise Dropped("too_deep", f"nested more than {schemas.MAX_NESTING_DEPTH} levels deep") from None
+    except ValueError as exc:
         raise Dropped("invalid_json", f"invalid JSON: {exc}") from None
     if not isinstance(obj, dict):
         raise Dropped("not_object", f"must be a JSON object, not {type(obj).__name__}")
+    # The text is UTF-8 (cdr.string_of), so a lone surrogate can only come from a \u escape, and
+    # deep nesting needs as many brackets: the walk runs only when either could be there.
+    if "\\u" in raw or raw.count("{") + raw.count("[") > schemas.MAX_NESTING_DEPTH:
+        try:
+            codec.check_values(obj)
+        except codec.ProtocolError as exc:
+            raise Dropped(exc.code, str(exc), _drone_id_of(obj)) from None
     return obj
 
 

@@ -104,6 +104,38 @@ def test_a_non_finite_number_is_400(operator: APIClient, ready: FleetSeed) -> No
     assert pushed_commands(ready.redis) == []
 
 
+@pytest.mark.parametrize(
+    ("raw", "field", "words"),
+    [
+        (rb'{"mode": "action", "cmd": "arm", "cmdId": "\ud800"}', "cmdId", "lone surrogate"),
+        (rb'{"mode": "action", "cmd": "arm", "cmdId": "\udfff-1"}', "cmdId", "lone surrogate"),
+        (b'{"mode": "action", "cmd": "arm", "cmdId": "\xed\xa0\x80"}', "message", "not UTF-8"),
+        (b'{"mode": "action", "cmd": "land", "cmd": "arm"}', "cmd", "more than once"),
+        (b'{"mode": "action", "cmd": "arm", "x": ' + b"[" * 40 + b"]" * 40 + b"}", "x", "levels deep"),
+        (b"[" * 995 + b"]" * 995, "message", "levels deep"),
+    ],
+    ids=["lone high surrogate", "lone low surrogate", "encoded surrogate", "duplicate key",
+         "deep nesting in a field", "deep nesting"],
+)  # fmt: skip
+def test_a_body_some_reader_would_misread_or_choke_on_is_400_and_nothing_is_sent(
+    operator: APIClient, ready: FleetSeed, raw: bytes, field: str, words: str
+) -> None:
+    response = operator.post("/api/drones/drone01/cmd", raw, content_type="application/json")
+    assert response.status_code == 400, response.content
+    payload = response.json()
+    assert payload["code"] == "invalid_command"
+    assert field in payload["errors"], payload
+    assert words in payload["errors"][field][0], payload
+    assert pushed_commands(ready.redis) == []
+
+
+def test_a_surrogate_pair_is_a_character_and_accepted(operator: APIClient, ready: FleetSeed) -> None:
+    raw = rb'{"mode": "action", "cmd": "arm", "cmdId": "\ud83d\ude81"}'
+    response = operator.post("/api/drones/drone01/cmd", raw, content_type="application/json")
+    assert response.status_code == 200, response.content
+    assert pushed_commands(ready.redis)[0]["message"]["cmdId"] == "\U0001f681"
+
+
 def test_a_form_body_is_415(operator: APIClient, ready: FleetSeed) -> None:
     response = operator.post("/api/drones/drone01/cmd", {"mode": "action", "cmd": "arm"})
     assert response.status_code == 415
@@ -222,7 +254,7 @@ def test_wait_without_an_answer_returns_a_null_status(operator: APIClient, ready
 @pytest.mark.parametrize(
     ("query", "field"),
     [("?wait=forever", "wait"), ("?wait=end&timeout=-1", "timeout"), ("?wait=end&timeout=3600", "timeout"),
-     ("?wiat=end", "wiat")],
+     ("?wiat=end", "wiat"), ("?wait=", "wait"), ("?wait=end&timeout=", "timeout")],
 )  # fmt: skip
 def test_bad_wait_parameters_are_400(operator: APIClient, ready: FleetSeed, query: str, field: str) -> None:
     response = _post(operator, ARM, query=query)

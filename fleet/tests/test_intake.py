@@ -91,6 +91,9 @@ def test_decode_names_the_reason_of_every_drop() -> None:
         "non_finite": json.dumps(VALID).replace("-0.29", "1e999"),
         "no_drone_id": json.dumps({**VALID, "droneId": 5}),
         "schema": json.dumps({**VALID, "speed": -1}),
+        "duplicate_key": json.dumps(VALID)[:-1] + ', "armed": true}',
+        "invalid_text": json.dumps({**VALID, "note": "\ud800"}),
+        "too_deep": json.dumps({**VALID, "extra": json.loads("[" * 40 + "]" * 40)}),
     }
     for reason, raw in cases.items():
         with pytest.raises(intake.Dropped) as caught:
@@ -98,6 +101,20 @@ def test_decode_names_the_reason_of_every_drop() -> None:
         assert caught.value.reason == reason, raw[:80]
     with pytest.raises(intake.Dropped, match="Infinity"):
         intake.decode("status", '{"droneId": "d", "timestamp": 1, "state": "x", "altitude": -Infinity}')
+
+
+def test_a_status_with_a_lone_surrogate_is_dropped_naming_the_field() -> None:
+    status = messages.status("drone01", command="takeoff", state="failure", cmdId="c1", reason="\udc00")
+    with pytest.raises(intake.Dropped) as caught:
+        intake.decode("status", json.dumps(status))
+    assert caught.value.reason == "invalid_text" and "reason" in caught.value.detail
+    assert caught.value.drone_id == "drone01"
+
+
+def test_surrogate_pairs_and_nesting_up_to_the_limit_pass() -> None:
+    nested = json.loads("[" * 31 + "]" * 31)  # levels 2 to 32: the message itself is level 1
+    msg = {**VALID, "note": "\U0001f681", "extra": nested}
+    assert intake.decode("telemetry", json.dumps(msg)) == msg
 
 
 def test_decode_keeps_full_validation_for_statuses() -> None:
