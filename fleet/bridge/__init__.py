@@ -10,6 +10,8 @@ Threads, each with one job, so the ROS 2 callbacks never wait for Redis or the d
 - ``command-pump``: BRPOPs commands and mission requests from Redis (:mod:`.pump`);
 - ``monitor``: monitor ticks, the ground heartbeat, the alive key and counter flushes (:mod:`.monitor`).
 
+None of them may die alone: one that does ends the process, heartbeat first (:mod:`.watch`).
+
 This package must stay importable without rclpy for the client: only :mod:`.node` and
 :mod:`.service` import it.
 """

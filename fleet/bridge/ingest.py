@@ -13,13 +13,14 @@ import collections
 import json
 import logging
 import queue
+import re
 import threading
 import time
 import uuid
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from agent.protocol import codec
+from agent.protocol import codec, schemas
 from fleet.bridge import cdr, intake, keys
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.db_writer import DbWriter, ms_to_datetime
@@ -50,14 +51,24 @@ _WAKE = ("wake",)
 #: Commands whose sender waits on their reply list, at most (the oldest is forgotten first: its
 #: waiter has long timed out, ``FLEETDECK_CMD_WAIT_MAX_S`` is 60 s).
 MAX_WAITED = 10_000
+_DRONE_ID = re.compile(schemas.DRONE_ID_PATTERN)
 
 
 def _command_name(message: Any) -> tuple[str, str] | None:
-    """(droneId, cmdId) of a command message as it came, or None when it lacks either."""
+    """(droneId, cmdId) of a command message as it came, or None when it lacks either or they
+    could not name its channel and reply list (``keys.cmd_channel``)."""
     if not isinstance(message, dict):
         return None
     drone_id, cmd_id = message.get("droneId"), message.get("cmdId")
-    return (drone_id, cmd_id) if isinstance(drone_id, str) and isinstance(cmd_id, str) else None
+    if not isinstance(drone_id, str) or not isinstance(cmd_id, str):
+        return None
+    if not _DRONE_ID.search(drone_id) or not 0 < len(cmd_id) <= schemas.CMD_ID["maxLength"]:
+        return None
+    try:
+        codec.check_values(cmd_id)  # a lone surrogate cannot be written to Redis
+    except codec.ProtocolError:
+        return None
+    return drone_id, cmd_id
 
 
 def source_from_dict(data: Any) -> CommandSource:

@@ -47,8 +47,12 @@ class Monitor:
     def start(self) -> None:
         self._thread.start()
 
-    def stop(self, timeout_s: float = 5.0) -> None:
+    def halt(self) -> None:
+        """Stop publishing from now on, without waiting (any thread may call it)."""
         self._stop.set()
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        self.halt()
         self._thread.join(timeout_s)
 
     def flush_counters(self) -> None:

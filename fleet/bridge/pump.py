@@ -6,17 +6,20 @@ neither waits behind the other's timeout; the ingest thread publishes and record
 
 from __future__ import annotations
 
-import json
 import logging
 import threading
 
 import redis
 
+from agent.protocol import ProtocolError, parse, schemas
 from fleet.bridge import keys
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.ingest import Ingest
 
 log = logging.getLogger("fleet.bridge.pump")
+
+#: A queued command is a message (at most ``MAX_MESSAGE_BYTES``) and its sender.
+MAX_QUEUED_BYTES = 2 * schemas.MAX_MESSAGE_BYTES
 
 
 class CommandPump:
@@ -49,10 +52,12 @@ class CommandPump:
             key, raw = item
             kind = "command" if key == keys.COMMANDS else "request"
             try:
-                payload = json.loads(raw)
-            except ValueError as exc:
-                self._counters.incr(f"dropped.{kind}.invalid_json")
-                self._errors.log(logging.WARNING, kind, f"dropped {kind} from {key}: invalid JSON: {exc}")
+                # The protocol's rules: what the bridge writes back (the channel and reply list of
+                # a command are named after its ids) must be valid text.
+                payload = parse(raw, max_bytes=MAX_QUEUED_BYTES)
+            except ProtocolError as exc:
+                self._counters.incr(f"dropped.{kind}.{exc.code}")
+                self._errors.log(logging.WARNING, kind, f"dropped {kind} from {key}: {exc}")
                 continue
             if kind == "command":
                 self._ingest.submit_command(payload)

@@ -20,6 +20,7 @@ from fleet.bridge.ingest import Ingest
 from fleet.bridge.monitor import Monitor
 from fleet.bridge.pump import CommandPump
 from fleet.bridge.redis_writer import RedisWriter
+from fleet.bridge.watch import ThreadWatch
 from fleet.domain.updater import StatusUpdater
 from fleet.runtime import calm_gc
 
@@ -28,6 +29,10 @@ log = logging.getLogger("fleet.bridge")
 
 class BridgeStartError(RuntimeError):
     """The bridge cannot start (Redis unreachable, bad configuration)."""
+
+
+class BridgeFailed(RuntimeError):
+    """One of the bridge's threads died: the bridge stopped rather than run half alive."""
 
 
 def load_records(client: redis.Redis) -> list[dict[str, Any]]:
@@ -66,6 +71,7 @@ class Bridge:
         self._stopped = threading.Event()
         self._ros_stop = threading.Event()
         self._started = False
+        self._watch = ThreadWatch(self._thread_died)
 
     def start(self) -> None:
         import rclpy
@@ -81,6 +87,8 @@ class Bridge:
         except redis.RedisError as exc:
             raise BridgeStartError(f"cannot reach Redis at {cfg.redis_url}: {exc}") from None
         hook = load_hook(cfg.mission_end_hook)
+        before = set(threading.enumerate())
+        self._watch.install()
 
         self.redis_writer = RedisWriter(writer_conn, self.counters)
         self.db_writer = DbWriter(self.counters, cfg.db_flush_ms, cfg.retention_days, cfg.purge_period_s)
@@ -128,6 +136,8 @@ class Bridge:
         )
         self.pump.start()
         self.monitor.start()
+        # Every thread started above is one the bridge cannot run without.
+        self._watch.watch(set(threading.enumerate()) - before)
         self._started = True
         log.info(
             "Bridge %r running: %d drone(s) restored; telemetry on %s, statuses on %s, sensors on %s, "
@@ -145,11 +155,16 @@ class Bridge:
     def _spin(self) -> None:
         # spin_once in a loop, not spin(): EventsExecutor.spin() cannot be ended from another
         # thread (shutdown() and a Future both deadlock in rclpy 9.1), this loop ends on a flag.
-        try:
-            spin_until_stopped(self._executor, self._ros_stop, poll_s=0.2)
-        except Exception:  # the executor thread dying must stop the process, not leave it deaf
-            log.exception("ROS 2 executor failed; stopping the bridge")
-            self._stopped.set()
+        # An exception ends the thread, and the watch the bridge.
+        spin_until_stopped(self._executor, self._ros_stop, poll_s=0.2)
+
+    def _thread_died(self, name: str) -> None:
+        """Called once, on the dying thread: silence the heartbeat at once (the drones must be
+        able to tell the ground is gone), then let the main thread stop the rest."""
+        monitor = getattr(self, "monitor", None)
+        if monitor is not None:
+            monitor.halt()
+        self._stopped.set()
 
     def _publish_command(self, payload: str) -> None:
         self.node.publish_command(payload)
@@ -165,8 +180,11 @@ class Bridge:
         if not self._started:
             return
         self._started = False
+        self._watch.stopping()
         self.pump.stop()
         self.monitor.stop()
+        if self._watch.dead is not None:
+            self._clear_alive()  # now, not after the flushes: commands must get 503 at once
         # The spin loop ends first; shutting the context down while spinning deadlocks.
         self._ros_stop.set()
         self._spin_thread.join(5)
@@ -176,20 +194,28 @@ class Bridge:
         self.monitor.flush_counters()
         self.redis_writer.stop()
         self.db_writer.stop()
+        self._clear_alive()
+        self._watch.uninstall()
+        log.info("Bridge stopped: %s", json.dumps(self.counters.totals(), sort_keys=True))
+
+    def _clear_alive(self) -> None:
         try:
             redis.Redis.from_url(self.config.redis_url).delete(keys.ALIVE)
         except redis.RedisError as exc:
             log.warning("could not clear %s: %s", keys.ALIVE, exc)
-        log.info("Bridge stopped: %s", json.dumps(self.counters.totals(), sort_keys=True))
 
     def run(self) -> None:
-        """Start, serve until SIGINT/SIGTERM, stop cleanly."""
+        """Start, serve until SIGINT/SIGTERM, stop cleanly; :class:`BridgeFailed` after one of
+        its threads died (the process must then exit non-zero, for its supervisor to restart it)."""
         for sig in STOP_SIGNALS:
             signal.signal(sig, self.request_stop)
-        self.start()
-        calm_gc()  # after start: Django, rclpy and the restored fleet are loaded by now
         try:
+            self.start()
+            calm_gc()  # after start: Django, rclpy and the restored fleet are loaded by now
             while not self._stopped.wait(1.0):
-                pass
+                self._watch.check()
         finally:
             self.stop()
+            self._watch.uninstall()
+        if self._watch.dead is not None:
+            raise BridgeFailed(f"the bridge's {self._watch.dead!r} thread died (logged above)")

@@ -47,7 +47,14 @@ def migrate(database_url: str) -> None:
 class BridgeProcess(ManagedProcess):
     """``python manage.py fleet_bridge`` with its own topics, Redis database and SQLite file."""
 
-    def __init__(self, redis_url: str, database_url: str, topics: dict[str, str], **env: str):
+    def __init__(
+        self,
+        redis_url: str,
+        database_url: str,
+        topics: dict[str, str],
+        argv: tuple[str, ...] = ("manage.py", "fleet_bridge"),
+        **env: str,
+    ):
         self.redis = redis.Redis.from_url(redis_url, decode_responses=True)
         self.redis.delete(keys.ALIVE)
         variables = {
@@ -62,9 +69,7 @@ class BridgeProcess(ManagedProcess):
             "FLEETDECK_BRIDGE_DB_FLUSH_MS": "100",
             **env,
         }
-        super().__init__(
-            f"bridge-{uuid.uuid4().hex[:6]}", [sys.executable, "manage.py", "fleet_bridge"], variables
-        )
+        super().__init__(f"bridge-{uuid.uuid4().hex[:6]}", [sys.executable, *argv], variables)
         wait_for(self._alive, 60, "the bridge's alive key")
 
     def _alive(self) -> bool:

@@ -193,6 +193,40 @@ def test_the_command_pump_publishes_what_the_client_sent(
     assert rows[0] == ("Sent takeoff with altitude 3.0m (by user alice)", "user", "alice")
 
 
+def test_ids_that_cannot_be_written_to_redis_are_dropped_and_the_bridge_goes_on(
+    drone_node: DroneNode, client: FleetClient, rdb: redis.Redis, bridge: BridgeProcess
+) -> None:
+    """A lone surrogate in a queued command (pushed to Redis past the API) or in a drone's status:
+    the bridge's Redis writer would die naming a channel after it."""
+    drone_node.publish("telem", messages.telemetry("sur01"))
+    wait_record(rdb, "sur01", lambda r: r["state"] == "ready", "ready")
+    before = client.counters()
+    message = {"droneId": "sur01", "timestamp": int(time.time() * 1000), "mode": "action", "cmd": "arm"}
+    for cmd_id in ("\ud800", "ok\udfff"):
+        envelope = {"message": {**message, "cmdId": cmd_id}, "source": {"kind": "user", "name": "x"}}
+        rdb.lpush(keys.COMMANDS, json.dumps(envelope))  # json escapes it: what a local user could push
+    status = messages.status("sur01", command="arm", cmdId="\ud800", state="success")
+    drone_node.publish("status", json.dumps(status))
+    cmd_id = client.send_command("sur01", {"mode": "action", "cmd": "arm"}, ALICE)
+    wait_for(
+        lambda: [c for c in drone_node.commands_for("sur01") if c["cmdId"] == cmd_id], 10, "a valid command"
+    )
+
+    def counted() -> dict[str, int] | None:
+        now = client.counters()
+        delta = {k: now.get(k, 0) - before.get(k, 0) for k in now}
+        done = (
+            delta.get("dropped.command.invalid_text") == 2 and delta.get("dropped.status.invalid_text") == 1
+        )
+        return delta if done else None
+
+    wait_for(counted, 10, "the three drops counted")
+    assert [c["cmdId"] for c in drone_node.commands_for("sur01")] == [cmd_id]
+    assert bridge.proc.poll() is None
+    drone_node.publish("telem", messages.telemetry("sur01", heading=42.0))
+    wait_for(lambda: json.loads(rdb.get(keys.telem("sur01")) or "{}").get("heading") == 42.0, 10, "writes")
+
+
 def _answer_like_an_agent(drone_node: DroneNode) -> None:
     def answer(command: dict) -> None:
         drone_id, cmd, cmd_id = command["droneId"], command["cmd"], command["cmdId"]

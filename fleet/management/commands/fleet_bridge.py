@@ -15,10 +15,10 @@ class Command(BaseCommand):
     def handle(self, *args: Any, **options: Any) -> None:
         apply_defaults()  # before rclpy initialises: keep DDS discovery on this host by default
         from fleet.bridge.config import BridgeConfig
-        from fleet.bridge.service import Bridge, BridgeStartError
+        from fleet.bridge.service import Bridge, BridgeFailed, BridgeStartError
 
         bridge = Bridge(BridgeConfig.load())
         try:
             bridge.run()
-        except BridgeStartError as exc:
+        except (BridgeStartError, BridgeFailed) as exc:
             raise CommandError(str(exc)) from None
