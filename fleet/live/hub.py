@@ -37,6 +37,8 @@ SUBSCRIBE_TIMEOUT_S = 5.0
 RETRY_S = 1.0
 #: Messages handled between two yields to the event loop (~60 us each: a few ms of other work waits).
 YIELD_EVERY = 50
+#: The name of the hub's Redis connections (``CLIENT LIST``): one per web process with clients.
+HUB_CLIENT_NAME = "fleetdeck-live-hub"
 
 Send = Callable[[str], Awaitable[None]]
 
@@ -115,6 +117,28 @@ class LiveClient:
         self._task.cancel()
 
 
+class _Subscription:
+    """One Redis connection and the task reading it: made for a hub with clients, closed when
+    the last one leaves, never reused. Whoever closes one closes only its own connection and task,
+    however many subscriptions have come and gone meanwhile (clients that come while one closes
+    get a new one)."""
+
+    def __init__(self, hub: Hub):
+        self.redis = aioredis.Redis.from_url(
+            hub.redis_url, decode_responses=True, client_name=HUB_CLIENT_NAME
+        )
+        self.subscribed = asyncio.Event()
+        self.up = False
+        self.task = hub.loop.create_task(hub._read(self), name="fleet-live-reader")
+
+    async def close(self) -> None:
+        self.task.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await self.task
+        with contextlib.suppress(RedisError, OSError):
+            await self.redis.aclose()
+
+
 class Hub:
     """The reader of one event loop and Redis URL; started by the first client, stopped with the last."""
 
@@ -123,71 +147,78 @@ class Hub:
         self.limits = limits
         self.loop = loop
         self.clients: set[LiveClient] = set()
-        self._redis: aioredis.Redis | None = None
-        self._reader: asyncio.Task[None] | None = None
-        self._subscribed = asyncio.Event()
-        self._up = False
+        self._subscription: _Subscription | None = None
 
     async def attach(self, send: Send, on_overflow: Callable[[], None]) -> LiveClient:
         """Register a client, with a snapshot of the fleet as its first frame; the subscription is
-        live before the snapshot is read, so nothing falls between the two."""
-        if self._reader is None:
-            self._redis = aioredis.Redis.from_url(self.redis_url, decode_responses=True)
-            self._subscribed.clear()
-            self._reader = self.loop.create_task(self._read(), name="fleet-live-reader")
+        live before the snapshot is read, so nothing falls between the two. Whatever ends this
+        early (Redis, a timeout, the connection cancelled) leaves the client unregistered."""
+        if self._subscription is None:
+            self._subscription = _Subscription(self)
+        subscription = self._subscription
         client = LiveClient(self, send, on_overflow)
         self.clients.add(client)
         try:
-            await asyncio.wait_for(self._subscribed.wait(), SUBSCRIBE_TIMEOUT_S)
-            client.control(await self.snapshot())
-        except (TimeoutError, RedisError) as exc:
-            await self.detach(client)
-            raise LiveUnavailable(f"Redis at {self.redis_url} is not answering: {exc!r}") from None
+            await asyncio.wait_for(subscription.subscribed.wait(), SUBSCRIBE_TIMEOUT_S)
+            client.control(await self.snapshot(subscription.redis))
+        except BaseException as exc:
+            unused = self._unregister(client)  # at once: a second cancellation cannot skip it
+            if unused is not None:
+                await asyncio.shield(unused.close())
+            if isinstance(exc, (TimeoutError, RedisError)):
+                raise LiveUnavailable(f"Redis at {self.redis_url} is not answering: {exc!r}") from None
+            raise
         return client
 
     async def detach(self, client: LiveClient) -> None:
+        unused = self._unregister(client)
+        if unused is not None:
+            await unused.close()
+
+    def _unregister(self, client: LiveClient) -> _Subscription | None:
+        """Forget the client; the subscription, when it was the last one, is the caller's to close."""
         client.close()
         self.clients.discard(client)
-        if not self.clients and self._reader is not None:
-            reader, self._reader = self._reader, None
-            reader.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await reader
-            if self._redis is not None:
-                await self._redis.aclose()
-                self._redis = None
+        if self.clients or self._subscription is None:
+            return None
+        subscription, self._subscription = self._subscription, None
+        return subscription
 
-    async def snapshot(self) -> str:
+    @staticmethod
+    async def snapshot(redis: aioredis.Redis) -> str:
         """``{"type": "snapshot", "drones": {id: {"record": ..., "telemetry": ...}}}`` from Redis."""
-        assert self._redis is not None
-        ids = sorted(await self._redis.smembers(keys.DRONES))
+        ids = sorted(await redis.smembers(keys.DRONES))
         values: list[str | None] = []
         if ids:
             names = [name for drone_id in ids for name in (keys.record(drone_id), keys.telem(drone_id))]
-            values = await self._redis.mget(names)
+            values = await redis.mget(names)
         parts = []
         for index, drone_id in enumerate(ids):
             record, telemetry = values[2 * index] or "null", values[2 * index + 1] or "null"
             parts.append(f'{json.dumps(drone_id)}:{{"record":{record},"telemetry":{telemetry}}}')
         return f'{{"type":"snapshot","drones":{{{",".join(parts)}}}}}'
 
-    async def _read(self) -> None:
-        """Subscribe and dispatch until cancelled, resubscribing after a Redis failure."""
-        assert self._redis is not None
+    async def _read(self, subscription: _Subscription) -> None:
+        """Subscribe and dispatch until cancelled, resubscribing after a failure: a message the
+        reader cannot handle is a lost subscription too (clients are told), never a dead reader."""
         while True:
-            pubsub = self._redis.pubsub(ignore_subscribe_messages=True)
+            pubsub = subscription.redis.pubsub(ignore_subscribe_messages=True)
             try:
                 await pubsub.subscribe(keys.TELEMETRY_BATCH, keys.EVENTS)
-                if not self._up and self._subscribed.is_set():
-                    await self._announce_up()
-                self._up = True
-                self._subscribed.set()
+                if not subscription.up and subscription.subscribed.is_set():
+                    await self._announce_up(subscription.redis)
+                subscription.up = True
+                subscription.subscribed.set()
                 await self._dispatch(pubsub)
-            except (RedisConnectionError, RedisTimeoutError, OSError) as exc:
-                if self._up:
-                    log.error("live push lost its Redis subscription, retrying: %s", exc)
+            except Exception as exc:
+                if isinstance(exc, (RedisConnectionError, RedisTimeoutError, OSError)):
+                    if subscription.up:
+                        log.error("live push lost its Redis subscription, retrying: %s", exc)
+                else:
+                    log.exception("live push failed, subscribing again")
+                if subscription.up:
                     self._announce_down(str(exc))
-                self._up = False
+                subscription.up = False
                 await asyncio.sleep(RETRY_S)
             finally:
                 with contextlib.suppress(RedisError, OSError):
@@ -221,8 +252,8 @@ class Hub:
         for client in self.clients:
             client.control(text)
 
-    async def _announce_up(self) -> None:
-        snapshot = await self.snapshot()
+    async def _announce_up(self, redis: aioredis.Redis) -> None:
+        snapshot = await self.snapshot(redis)
         for client in self.clients:
             client.control('{"type":"live","ok":true}')
             client.control(snapshot)
