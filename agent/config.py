@@ -43,6 +43,8 @@ DEFAULTS: dict[str, Any] = {
     "linkLossTimeoutS": 15.0,
     "linkLossAction": "return",
     "connectTimeoutS": 10.0,
+    "commandTtlMs": 5000,
+    "clockToleranceMs": 2000,
 }
 
 CONFIG_SCHEMA: dict[str, Any] = {
@@ -64,6 +66,10 @@ CONFIG_SCHEMA: dict[str, Any] = {
         "linkLossTimeoutS": {"type": "number", "minimum": 0, "maximum": 3_600},
         "linkLossAction": {"enum": list(LINK_LOSS_ACTIONS)},
         "connectTimeoutS": {"type": "number", "exclusiveMinimum": 0, "maximum": 3_600},
+        # A command older than commandTtlMs + clockToleranceMs by this drone's clock is refused
+        # (agent/protocol/freshness.py); 0 disables the check (the ground's still applies).
+        "commandTtlMs": {"type": "integer", "minimum": 0, "maximum": 600_000},
+        "clockToleranceMs": {"type": "integer", "minimum": 0, "maximum": 600_000},
     },
     "additionalProperties": False,
 }
@@ -91,6 +97,8 @@ class AgentConfig:
     link_loss_timeout_s: float
     link_loss_action: str
     connect_timeout_s: float
+    command_ttl_ms: int
+    clock_tolerance_ms: int
 
     @classmethod
     def from_mapping(cls, values: dict[str, Any]) -> AgentConfig:
@@ -110,6 +118,8 @@ class AgentConfig:
             link_loss_timeout_s=float(values["linkLossTimeoutS"]),
             link_loss_action=values["linkLossAction"],
             connect_timeout_s=float(values["connectTimeoutS"]),
+            command_ttl_ms=int(values["commandTtlMs"]),
+            clock_tolerance_ms=int(values["clockToleranceMs"]),
         )
 
 

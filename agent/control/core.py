@@ -34,7 +34,8 @@ from agent.control.status import command_status, log_line, system_status
 from agent.control.tracker import Tracked, climbed_enough_for_queued, finished, in_air, landed
 from agent.mavlink.driver import CommandRejected, DriverError, FlightController, GlobalTarget, NotConnected
 from agent.mavlink.vehicle import GlobalPosition, VehicleState
-from agent.protocol import ProtocolError, decode, loads, validate_command
+from agent.protocol import ProtocolError, decode, loads, now_ms, validate_command
+from agent.protocol.freshness import staleness
 from agent.protocol.schemas import CMD_ID, MAX_MESSAGE_BYTES
 
 log = logging.getLogger("agent.control")
@@ -119,6 +120,12 @@ class CommandCore:
             self._reject_invalid(obj, exc)
             return
         command = c.parse_command(obj, self.config)
+        cfg = self.config
+        stale = staleness(obj, now_ms(), ttl_ms=cfg.command_ttl_ms, tolerance_ms=cfg.clock_tolerance_ms)
+        if stale is not None:
+            self.counters[f"{stale.reason}_command"] += 1
+            self._status(command, "failure", reason=stale.reason, detail=stale.detail)
+            return
         state = self.fc.state()
         if not state.connected:
             self._fail(command, DISCONNECTED)

@@ -215,6 +215,8 @@ STATUS_SCHEMA: dict[str, Any] = {
         "component": {"type": "string", "minLength": 1},
         "state": {"type": "string"},
         "reason": {"type": "string"},
+        # A refusal's explanation for people when ``reason`` is a code (``expired``, ``clock_skew``).
+        "detail": {"type": "string"},
         "coords": _POSITION,
         "altitude": {"type": "number"},
         "action": {"enum": list(LINK_LOSS_ACTIONS)},

@@ -20,7 +20,7 @@ import uuid
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from agent.protocol import codec, schemas
+from agent.protocol import codec, freshness, schemas
 from fleet.bridge import cdr, intake, keys
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.db_writer import DbWriter, ms_to_datetime
@@ -38,6 +38,7 @@ from fleet.domain.events import (
     SourceKind,
     event_to_dict,
 )
+from fleet.domain.settings import GROUND_CLOCK_TOLERANCE_MS
 from fleet.domain.updater import StatusUpdater
 
 log = logging.getLogger("fleet.bridge.ingest")
@@ -288,6 +289,19 @@ class Ingest:
 
     def _send(self, message: dict[str, Any], source: CommandSource) -> None:
         drone_id = message["droneId"]
+        origin = (str(source.kind), source.name, source.mission_id)
+        stale = freshness.staleness(
+            message,
+            codec.now_ms(),
+            ttl_ms=self.updater.settings.command_ttl_ms,
+            tolerance_ms=GROUND_CLOCK_TOLERANCE_MS,
+        )
+        if stale is not None:
+            self._drop("command", stale.reason, f"{message.get('cmdId')}: {stale.detail}", drone_id)
+            self._fail_command(message, stale.reason, stale.detail)
+            events = self.updater.refuse_command(message, source, stale.reason, stale.detail)
+            self._after((), events, origin)
+            return
         try:
             events = self.updater.record_command(message, source)
         except FleetDomainError as exc:
@@ -296,9 +310,9 @@ class Ingest:
             return
         self._publish_command(codec.encode(message))
         self._counters.incr("sent.command")
-        self._after((drone_id,), events, (str(source.kind), source.name, source.mission_id))
+        self._after((drone_id,), events, origin)
 
-    def _fail_command(self, message: Any, reason: str) -> None:
+    def _fail_command(self, message: Any, reason: str, detail: str | None = None) -> None:
         """Tell a waiter on the command that the bridge did not send it."""
         name = _command_name(message)
         if name is None:
@@ -314,6 +328,8 @@ class Ingest:
             "terminal": True,
             "notSent": True,
         }
+        if detail is not None:
+            status["detail"] = detail
         self._command_status(drone_id, cmd_id, dumps(status), terminal=True)
 
     def _command_status(self, drone_id: str, cmd_id: str, status: str, *, terminal: bool) -> None:

@@ -19,6 +19,9 @@ from types import MappingProxyType
 from fleet.domain.env import SettingsError, env_bool, env_fraction, env_int, env_matching
 
 PREFIX = "FLEETDECK_"
+#: How far the clocks of the ground's own processes may disagree (the web process that stamps a
+#: command, the bridge that checks its age): one host, or hosts synchronised by NTP.
+GROUND_CLOCK_TOLERANCE_MS = 500
 #: ``FLEETDECK_SENSOR_TIMEOUT_<TYPE>_MS``: one variable per sensor type (seed
 #: ``fleetman.sensor.<type>.timeout``); the type is lower-cased to match the sensor messages.
 SENSOR_TIMEOUT_PATTERN = re.compile(r"^FLEETDECK_SENSOR_TIMEOUT_([A-Z][A-Z0-9_]{0,31})_MS$")
@@ -55,6 +58,10 @@ class FleetSettings:
     #: Not in Table 4.8: messages stamped further than this from the ground clock are rejected
     #: (counted by the bridge); 0 disables the check, for fleets whose clocks are not synchronised.
     max_clock_skew_ms: int = 30_000
+    #: Not in Table 4.8: how long a command is valid after the ground accepted it. The bridge does
+    #: not publish an older one (a command queued while it was down is not replayed when it comes
+    #: back): it fails it with reason ``expired`` (agent/protocol/freshness.py).
+    command_ttl_ms: int = 5_000
     #: Not in Table 4.8: how often the bridge runs the drone and sensor monitors (seed §4.2.7).
     monitor_period_ms: int = 500
     #: Not in Table 4.8: the most drones the ground station keeps. A message from a new drone
@@ -119,6 +126,7 @@ class FleetSettings:
             max_clock_skew_ms=env_int(
                 "FLEETDECK_MAX_CLOCK_SKEW_MS", defaults.max_clock_skew_ms, environ, minimum=0
             ),
+            command_ttl_ms=env_int("FLEETDECK_COMMAND_TTL_MS", defaults.command_ttl_ms, environ, minimum=100),
             monitor_period_ms=env_int(
                 "FLEETDECK_MONITOR_PERIOD_MS", defaults.monitor_period_ms, environ, minimum=1
             ),

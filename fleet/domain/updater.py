@@ -141,6 +141,16 @@ class StatusUpdater:
         self._log(events, drone, now, LogLevel.INFO, f"Sent {phrase} (by {source})", source=source)
         return events
 
+    def refuse_command(
+        self, msg: Mapping[str, Any], source: CommandSource, reason: str, detail: str
+    ) -> list[Event]:
+        """The bridge did not publish ``msg`` (``reason``: ``expired``, ``clock_skew``): the audit
+        trail says so, with who sent it."""
+        params = {k: v for k, v in msg.items() if k not in _ENVELOPE_KEYS}
+        phrase = text.command_phrase(msg["cmd"], params, with_start_detail=True)
+        line = f"Not sent {phrase} (by {source}): {reason}, {detail}"
+        return [LogLine(msg["droneId"], self._now(), LogLevel.WARN, line, source)]
+
     def assign_mission(self, drone_id: str, mission_id: str) -> list[Event]:
         """Give the drone to a mission (raises the conflicts of ``check_assignable``)."""
         now = self._now()

@@ -24,7 +24,7 @@ from agent.mavlink.driver import (
     TextListener,
 )
 from agent.mavlink.vehicle import GlobalPosition, VehicleState
-from agent.protocol import validate
+from agent.protocol import now_ms, validate
 
 HOME = GlobalPosition(40.633490, -8.660815, 8.2)
 
@@ -166,7 +166,7 @@ class Rig:
                 if "offboard" in cmd or "_ned" in cmd or "attitude" in cmd or "body" in cmd
                 else "action"
             )
-        message = {"droneId": drone, "timestamp": 1, "mode": mode, "cmd": cmd, **params}
+        message = {"droneId": drone, "timestamp": now_ms(), "mode": mode, "cmd": cmd, **params}
         self.core.handle_raw_command(json.dumps(message))
 
     def tick(self, seconds: float = 0.05) -> None:

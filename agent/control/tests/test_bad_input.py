@@ -9,6 +9,7 @@ import pytest
 
 from agent.control import CommandWorker
 from agent.control.tests.fakes import Rig
+from agent.protocol import now_ms
 
 
 @pytest.fixture
@@ -114,11 +115,13 @@ def test_an_exception_in_the_core_is_caught_by_the_worker(rig: Rig) -> None:
     worker.start()
     try:
         worker.submit(
-            "command", json.dumps({"droneId": "drone01", "timestamp": 1, "mode": "action", "cmd": "arm"})
+            "command",
+            json.dumps({"droneId": "drone01", "timestamp": now_ms(), "mode": "action", "cmd": "arm"}),
         )
         worker.submit("heartbeat", "not json")
         worker.submit(
-            "command", json.dumps({"droneId": "drone01", "timestamp": 1, "mode": "action", "cmd": "land"})
+            "command",
+            json.dumps({"droneId": "drone01", "timestamp": now_ms(), "mode": "action", "cmd": "land"}),
         )
         for _ in range(200):
             if rig.states():
