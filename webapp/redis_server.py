@@ -99,18 +99,19 @@ class RedisServer:
     def pid(self) -> int | None:
         return self._process.pid if self._process else None
 
-    def start(self) -> str:
-        """Start the server and wait until it answers PING; returns its URL."""
+    def start(self, port: int | None = None) -> str:
+        """Start the server (on ``port``, else on a free one) and wait until it answers PING;
+        returns its URL."""
         if self._process is not None:
             return self.url
         self._workdir = tempfile.TemporaryDirectory(prefix="fleetdeck-redis-")
         last_error = ""
         # Another process may take the free port between our probe and redis' bind: retry.
-        for _ in range(_PORT_ATTEMPTS):
-            port = _free_tcp_port(self.host)
-            error = self._try_start(port)
+        for _ in range(1 if port else _PORT_ATTEMPTS):
+            candidate = port or _free_tcp_port(self.host)
+            error = self._try_start(candidate)
             if error is None:
-                self.port = port
+                self.port = candidate
                 return self.url
             last_error = error
         self._cleanup_workdir()

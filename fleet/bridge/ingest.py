@@ -33,6 +33,7 @@ from fleet.domain.events import (
     CommandUpdate,
     CriticalBatteryReturn,
     Event,
+    LiveStateRebuilt,
     LogLine,
     MissionEndRequested,
     SourceKind,
@@ -125,6 +126,7 @@ class Ingest:
             "command": self._on_command,
             "request": self._on_request,
             "tick": self._on_tick,
+            "rebuild": self._on_rebuild,
         }
 
     # -- producers (any thread; never block) -----------------------------------------------------
@@ -154,6 +156,10 @@ class Ingest:
 
     def submit_tick(self) -> None:
         self._queue.put(("tick",))
+
+    def submit_rebuild(self) -> None:
+        """Redis lost the live state: write every drone again (from the redis writer's thread)."""
+        self._submit_urgent(("rebuild",))
 
     def backlog(self) -> int:
         return self._queue.qsize()
@@ -267,6 +273,19 @@ class Ingest:
     def _on_tick(self) -> None:
         events = self.updater.tick()
         self._after(list(self.updater.drones), events, ("ground", "monitor", None))
+
+    def _on_rebuild(self) -> None:
+        """Every drone's record and latest telemetry, as the updater holds them, back into Redis
+        (and into the fleet set); then ``LiveStateRebuilt``, for readers of Redis to read again."""
+        for drone_id, drone in self.updater.drones.items():
+            telemetry = None
+            if drone.telemetry is not None:
+                telemetry = (dumps(drone.telemetry), drone.last_message_ms or codec.now_ms())
+            self._redis.put_state(drone_id, dumps(drone.to_record()), telemetry)
+            self._written[drone_id] = drone.revision
+        event = LiveStateRebuilt(codec.now_ms(), len(self.updater.drones))
+        self._redis.put_publish(keys.EVENTS, dumps(event_to_dict(event)))
+        log.warning("wrote the live state of %d drone(s) to Redis again", event.drones)
 
     def _on_command(self, payload: Any) -> None:
         message = payload.get("message") if isinstance(payload, dict) else None

@@ -12,6 +12,9 @@ EVENTS = f"{PREFIX}events"
 TELEMETRY_BATCH = f"{PREFIX}telem-batch"
 COUNTERS = f"{PREFIX}bridge:counters"
 ALIVE = f"{PREFIX}bridge:alive"
+#: A key without expiry, set by the bridge at start: found missing later, Redis has lost the live
+#: state (restarted empty, flushed) and the bridge writes it all again (fleet/bridge/redis_writer.py).
+EPOCH = f"{PREFIX}bridge:epoch"
 
 
 def record(drone_id: str) -> str:

@@ -22,6 +22,7 @@ import logging
 import queue
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import redis
@@ -48,6 +49,29 @@ return n
 """
 
 
+def _stamped(raw: str, received_ms: int) -> str:
+    """A telemetry message as stored: the drone's JSON object with the ground's ``receivedMs``."""
+    return f'{raw.rstrip()[:-1]},"receivedMs":{received_ms}}}'
+
+
+def _queue_others(pipe: redis.client.Pipeline, others: list[tuple[Any, ...]]) -> int | None:
+    """Counters, the alive key and replies into ``pipe``; returns the index of the command that
+    sets ``keys.EPOCH`` only when it is missing (which it never is unless Redis lost everything)."""
+    epoch_at = None
+    for op in others:
+        if op[0] == "hincr":
+            for name, amount in op[1].items():
+                pipe.hincrby(keys.COUNTERS, name, amount)
+        elif op[0] == "alive":
+            pipe.set(keys.ALIVE, op[1], ex=op[2])
+            epoch_at = len(pipe.command_stack)
+            pipe.set(keys.EPOCH, "1", nx=True)
+        elif op[0] == "reply":
+            pipe.rpush(op[1], op[2])  # in order, for a BLPOP
+            pipe.expire(op[1], 60)
+    return epoch_at
+
+
 def _segments(batch: list[tuple[Any, ...]]) -> list[list[tuple[Any, ...]]]:
     """The batch cut around each ``forget``: a pipeline reorders its operations (SETs first), so
     a drone forgotten and then registered again within one batch needs three writes, in order."""
@@ -63,9 +87,14 @@ def _segments(batch: list[tuple[Any, ...]]) -> list[list[tuple[Any, ...]]]:
 class RedisWriter:
     """Owns one Redis connection; other threads call the ``put_*`` methods (never blocking)."""
 
-    def __init__(self, client: redis.Redis, counters: Counters):
+    def __init__(
+        self, client: redis.Redis, counters: Counters, on_state_lost: Callable[[], None] = lambda: None
+    ):
+        """``on_state_lost`` is called (on this thread) when Redis turns out to have lost what the
+        bridge wrote: whoever holds the state must write it again (``put_state``)."""
         self._redis = client
         self._counters = counters
+        self._on_state_lost = on_state_lost
         self._queue: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
         self._known: set[str] = set()
         self._errors = RateLimitedLog(log)
@@ -94,6 +123,11 @@ class RedisWriter:
         """Remove the drone's state (fleet set, record, latest telemetry) after everything queued
         before, and before anything queued after: its next message registers it anew."""
         self._queue.put(("forget", drone_id))
+
+    def put_state(self, drone_id: str, record_json: str, telemetry: tuple[str, int] | None) -> None:
+        """Write a drone's record and latest telemetry (raw JSON, received ms) again, without
+        publishing anything: the live state Redis lost."""
+        self._queue.put(("state", drone_id, record_json, telemetry))
 
     def put_reply(self, key: str, payload: str) -> None:
         self._queue.put(("reply", key, payload))
@@ -151,10 +185,15 @@ class RedisWriter:
                 sets[keys.record(op[1])] = op[2]
             elif kind == "pub":
                 publish += (op[1], op[2])
+            elif kind == "state":
+                records.add(op[1])
+                sets[keys.record(op[1])] = op[2]
+                if op[3] is not None and op[1] not in latest:
+                    sets[keys.telem(op[1])] = _stamped(*op[3])
             else:
                 others.append(op)
         for drone_id, (_, _, raw, received_ms) in latest.items():
-            sets[keys.telem(drone_id)] = f'{raw.rstrip()[:-1]},"receivedMs":{received_ms}}}'
+            sets[keys.telem(drone_id)] = _stamped(raw, received_ms)
         if telemetry:
             publish += (keys.TELEMETRY_BATCH, telemetry_batch.encode(telemetry))
         pipe = self._redis.pipeline(transaction=False)
@@ -167,18 +206,12 @@ class RedisWriter:
             pipe.eval(WRITE_BATCH, len(sets), *sets, *sets.values(), *publish)
         # After the script: a mission request's reply must not wake its caller before the record
         # and the events it answers for are written.
-        for op in others:
-            if op[0] == "hincr":
-                for name, amount in op[1].items():
-                    pipe.hincrby(keys.COUNTERS, name, amount)
-            elif op[0] == "alive":
-                pipe.set(keys.ALIVE, op[1], ex=op[2])
-            elif op[0] == "reply":
-                pipe.rpush(op[1], op[2])  # in order, for a BLPOP
-                pipe.expire(op[1], 60)
+        epoch_at = _queue_others(pipe, others)
         results = self._execute(pipe, len(batch))
         if results is None:
             return
+        if epoch_at is not None and results[epoch_at] is True:
+            self._state_lost()
         refused = [index for index, r in enumerate(results) if isinstance(r, Exception)]
         script_refused = script_at in refused
         if refused:
@@ -191,6 +224,14 @@ class RedisWriter:
         self._known.update(new)
         if telemetry:
             self._counters.incr("written.telemetry", len(telemetry))
+
+    def _state_lost(self) -> None:
+        """Redis restarted empty (or was flushed): every id goes into the fleet set again with its
+        next write, and the state's owner writes it all (``on_state_lost``)."""
+        self._known.clear()
+        self._counters.incr("redis.state_rebuilt")
+        log.warning("Redis has lost the live state (restarted empty?): writing it all again")
+        self._on_state_lost()
 
     def _forget(self, drone_id: str) -> None:
         pipe = self._redis.pipeline(transaction=True)  # all or nothing: no half-forgotten drone

@@ -83,6 +83,7 @@ class Bridge:
         writer_conn = redis.Redis.from_url(cfg.redis_url, decode_responses=True)
         try:
             writer_conn.ping()
+            writer_conn.set(keys.EPOCH, "1", nx=True)  # what writes to it from now on relies on
             records = load_records(writer_conn)
         except redis.RedisError as exc:
             raise BridgeStartError(f"cannot reach Redis at {cfg.redis_url}: {exc}") from None
@@ -90,7 +91,7 @@ class Bridge:
         before = set(threading.enumerate())
         self._watch.install()
 
-        self.redis_writer = RedisWriter(writer_conn, self.counters)
+        self.redis_writer = RedisWriter(writer_conn, self.counters, on_state_lost=self._redis_lost_state)
         self.db_writer = DbWriter(self.counters, cfg.db_flush_ms, cfg.retention_days, cfg.purge_period_s)
         self.hooks = HookRunner(hook)
         self.updater = StatusUpdater(fleet)
@@ -157,6 +158,10 @@ class Bridge:
         # thread (shutdown() and a Future both deadlock in rclpy 9.1), this loop ends on a flag.
         # An exception ends the thread, and the watch the bridge.
         spin_until_stopped(self._executor, self._ros_stop, poll_s=0.2)
+
+    def _redis_lost_state(self) -> None:
+        """Redis restarted empty: the ingest thread, which holds the fleet, writes it all again."""
+        self.ingest.submit_rebuild()
 
     def _thread_died(self, name: str) -> None:
         """Called once, on the dying thread: silence the heartbeat at once (the drones must be

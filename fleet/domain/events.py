@@ -171,6 +171,15 @@ class DroneForgotten:
     source: CommandSource
 
 
+@dataclass(frozen=True, slots=True)
+class LiveStateRebuilt:
+    """Redis had lost the live state (restarted empty) and the bridge wrote it again: whoever
+    read the fleet from Redis meanwhile (a websocket snapshot) should read it again."""
+
+    at_ms: int
+    drones: int
+
+
 Event = (
     Registered
     | Reconnected
@@ -184,6 +193,7 @@ Event = (
     | MissionEndRequested
     | CriticalBatteryReturn
     | DroneForgotten
+    | LiveStateRebuilt
 )
 
 

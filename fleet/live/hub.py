@@ -10,7 +10,8 @@ sender task, so a client whose socket is slow only delays itself.
 
 If the Redis subscription breaks, messages published meanwhile are lost to the websocket: every
 client is told (``{"type": "live", "ok": false}``, then ``ok: true`` with a fresh snapshot when the
-reader is back), never left to believe it saw everything.
+reader is back), never left to believe it saw everything. A Redis that restarted empty is filled
+again by the bridge, which then says so (``LiveStateRebuilt``): every client gets another snapshot.
 """
 
 from __future__ import annotations
@@ -37,6 +38,9 @@ SUBSCRIBE_TIMEOUT_S = 5.0
 RETRY_S = 1.0
 #: Messages handled between two yields to the event loop (~60 us each: a few ms of other work waits).
 YIELD_EVERY = 50
+#: In the text of the bridge's ``LiveStateRebuilt`` event (fleet/domain/events.py), after which every
+#: client gets a new snapshot.
+REBUILT_MARK = '"event":"LiveStateRebuilt"'
 #: The name of the hub's Redis connections (``CLIENT LIST``): one per web process with clients.
 HUB_CLIENT_NAME = "fleetdeck-live-hub"
 
@@ -209,7 +213,7 @@ class Hub:
                     await self._announce_up(subscription.redis)
                 subscription.up = True
                 subscription.subscribed.set()
-                await self._dispatch(pubsub)
+                await self._dispatch(pubsub, subscription.redis)
             except Exception as exc:
                 if isinstance(exc, (RedisConnectionError, RedisTimeoutError, OSError)):
                     if subscription.up:
@@ -224,7 +228,7 @@ class Hub:
                 with contextlib.suppress(RedisError, OSError):
                     await pubsub.aclose()
 
-    async def _dispatch(self, pubsub: aioredis.client.PubSub) -> None:
+    async def _dispatch(self, pubsub: aioredis.client.PubSub, redis: aioredis.Redis) -> None:
         handled = 0
         while True:
             message = await pubsub.get_message(timeout=None)
@@ -246,6 +250,11 @@ class Hub:
                 raw = message["data"]
                 for client in list(self.clients):
                     client.event(raw)
+                if REBUILT_MARK in raw:
+                    # Redis had restarted empty: a snapshot sent meanwhile may have missed drones.
+                    snapshot = await self.snapshot(redis)
+                    for client in list(self.clients):
+                        client.control(snapshot)
 
     def _announce_down(self, detail: str) -> None:
         text = json.dumps({"type": "live", "ok": False, "detail": f"Redis subscription lost: {detail}"})

@@ -24,7 +24,7 @@ from accounts.roles import Role, grant_role
 from fleet.bridge import batch, keys
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.drone import DroneState
-from fleet.domain.events import LogLine, StateChanged, event_to_dict
+from fleet.domain.events import LiveStateRebuilt, LogLine, StateChanged, event_to_dict
 
 #: Redis database of these tests (keys only: pub/sub ignores the database index, hence unique ids).
 REDIS_DB = 5
@@ -419,5 +419,34 @@ def test_a_slow_client_does_not_hold_up_others_and_is_told_what_it_lost(
         await pub.aclose()
         await slow.disconnect()
         await fast.disconnect()
+
+    run(scenario)
+
+
+def test_after_the_bridge_rebuilt_an_empty_redis_every_client_gets_a_new_snapshot(
+    live_redis: str, user_with: Callable
+) -> None:
+    """A snapshot read while Redis was empty (it restarted) missed drones the bridge then wrote
+    back; the bridge's LiveStateRebuilt event sends each client the fleet again."""
+    token = Token.objects.create(user=user_with(Role.VIEWER))
+    drone = new_id()
+    rdb = redis.Redis.from_url(live_redis)
+
+    async def scenario() -> None:
+        comm = communicator(f"/ws/fleet?token={token.key}")
+        assert (await comm.connect(timeout=5))[0]
+        first = json.loads(await comm.receive_from(timeout=5))
+        assert first["type"] == "snapshot" and drone not in first["drones"]
+        rdb.sadd(keys.DRONES, drone)
+        rdb.set(keys.record(drone), json.dumps({"droneId": drone, "state": "ready"}))
+        pub = aioredis.Redis.from_url(live_redis)
+        await pub.publish(
+            keys.EVENTS, json.dumps(event_to_dict(LiveStateRebuilt(1, 1)), separators=(",", ":"))
+        )
+        frames = await frames_until(comm, lambda f: any(x["type"] == "snapshot" for x in f))
+        assert events_in(frames)[0]["event"] == "LiveStateRebuilt"  # the event first, then the fleet
+        assert frames[-1]["drones"][drone]["record"]["state"] == "ready"
+        await pub.aclose()
+        await comm.disconnect()
 
     run(scenario)
