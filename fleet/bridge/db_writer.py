@@ -1,7 +1,9 @@
 """The thread that writes the telemetry history and the event log to the database in batches.
 
 Rows are queued by the ingest thread and bulk-inserted every ``flush_ms`` (or sooner when many are
-waiting), so neither the ROS 2 callbacks nor the status updater ever wait for the database. A
+waiting, or at once with an event-log line a person's action caused: the audit line of a command
+sent through the API), so neither the ROS 2 callbacks nor the status updater ever wait for the
+database. A
 failed insert is logged and its rows counted as dropped: the bridge keeps running on a locked or
 unreachable database.
 
@@ -73,8 +75,11 @@ class DbWriter:
         """``raw``: the message's JSON text, validated (it is stored as it is)."""
         self._queue.put(("telem", drone_id, timestamp_ms, mission_id, raw))
 
-    def put_log(self, row: dict[str, Any]) -> None:
-        self._queue.put(("log", row))
+    def put_log(self, row: dict[str, Any], *, at_once: bool = False) -> None:
+        """``at_once``: write the batch now, this row included, instead of at the period's end:
+        the line a person's action caused (a command sent) is read back by that person right
+        after (``GET /api/drones/logs`` after ``POST .../cmd``)."""
+        self._queue.put(("log", row, at_once))
 
     def backlog(self) -> int:
         return self._queue.qsize()
@@ -106,6 +111,8 @@ class DbWriter:
                         stop = True
                         break
                     self._add(item, samples, logs)
+                    if item[0] == "log" and item[2]:
+                        break
                 if stop:  # drain what was queued before the stop
                     while True:
                         try:

@@ -428,7 +428,8 @@ class Ingest:
     def _dispatch(self, event: Event, origin: Origin, status: dict[str, Any] | None) -> None:
         self._redis.put_publish(keys.EVENTS, dumps(event_to_dict(event)))
         if isinstance(event, LogLine):
-            self._db.put_log(self._log_row(event, origin))
+            # A line with a sender (a command, a forget) is what that sender reads back next.
+            self._db.put_log(self._log_row(event, origin), at_once=event.source is not None)
         elif isinstance(event, CommandUpdate):
             if event.cmd_id is not None:
                 body = dict(status) if status is not None else {"droneId": event.drone_id}

@@ -70,6 +70,26 @@ def test_a_batch_the_database_refuses_is_counted_and_the_next_one_written() -> N
     assert totals["written.event_log"] == 1
 
 
+def test_a_line_a_person_caused_is_written_at_once_with_what_waited_before_it() -> None:
+    counters = Counters()
+    writer = DbWriter(counters, flush_ms=600_000)  # the period alone would write nothing here
+    writer.start()
+    try:
+        writer.put_log(_log_row("now01"))
+        writer.put_sample("now01", 1_765_000_000_000, None, json.dumps(messages.telemetry("now01")))
+        writer.put_log({**_log_row("now01"), "text": "Sent arm (by user alice)"}, at_once=True)
+
+        def written() -> bool:  # the counters, not the tables: SQLite locks them while it writes
+            totals = counters.totals()
+            return totals.get("written.event_log") == 2 and totals.get("written.telemetry_history") == 1
+
+        wait_until(written, 15, "the batch written")
+    finally:
+        writer.stop()
+    texts = EventLog.objects.filter(drone_id="now01").values_list("text", flat=True)
+    assert sorted(texts) == ["Registered", "Sent arm (by user alice)"]
+
+
 def _log_row(drone_id: str) -> dict[str, object]:
     return {
         "timestamp": datetime(2025, 12, 6, tzinfo=UTC),
