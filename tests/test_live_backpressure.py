@@ -1,6 +1,12 @@
 """Back-pressure through a real daphne (fleet.live.flow): a websocket client that stops reading has
 its oldest telemetry dropped, counted and announced by the live hub, instead of daphne buffering
-the whole stream for it in memory; a client that reads meanwhile gets every sample."""
+the whole stream for it in memory; a client that reads meanwhile gets every sample.
+
+"Every sample" holds only if no sample is coalesced with the next (the per-drone rate limit keeps
+the newest of two pending samples), so the test publishes a round only once the reader has the
+previous one and at least two rate-limit intervals after it: how fast the host is then decides
+how long the test takes, never what it sees. Before, rounds went out on a 20 ms timer, and on a
+busy machine two of them reached the hub within one interval (19,700 of 20,000 samples)."""
 
 from __future__ import annotations
 
@@ -19,10 +25,14 @@ from fleet.bridge import batch, keys
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.events import LogLine, event_to_dict
 from fleet.tests.support import migrate
+from tests.ros_probe import wait_until
 from tests.support.ground import LiveSocket, WebServer, create_user
 
 DRONES = 100
 ROUNDS = 200  # 100 drones of ~600 bytes a frame: ~12 MB, more than the kernel's socket buffers
+RATE_HZ = 100
+#: Between two rounds at least: two intervals of the rate limit, so each drone's bucket is full.
+GAP_S = 2 / RATE_HZ
 
 
 def _stalled_client(port: int, token: str) -> socket.socket:
@@ -67,6 +77,10 @@ def _read_frames(sock: socket.socket, quiet_s: float = 2.0) -> list[dict[str, An
     return frames
 
 
+def _samples(reader: LiveSocket) -> int:
+    return sum(len(f["drones"]) for f in reader.snapshot() if f["type"] == "telemetry")
+
+
 def _telemetry(drone_id: str, seq: int) -> str:
     now_ms = int(time.time() * 1000)
     return json.dumps({"droneId": drone_id, "timestamp": now_ms, "seq": seq, "pad": "x" * 520})
@@ -80,7 +94,7 @@ def test_a_client_that_stops_reading_loses_counted_telemetry_and_does_not_hold_u
     token = create_user(database_url, redis_url, "watcher", "viewer")
     env = {"REDIS_URL": redis_url, "DATABASE_URL": database_url}
     # One frame per publish (no coalescing), so that every sample is a frame delivered or dropped.
-    env |= {"FLEETDECK_WS_MAX_RATE_HZ": "100", "FLEETDECK_WS_MIN_GAP_MS": "0"}
+    env |= {"FLEETDECK_WS_MAX_RATE_HZ": str(RATE_HZ), "FLEETDECK_WS_MIN_GAP_MS": "0"}
     env["FLEETDECK_WS_MAX_BACKLOG"] = "5"
     web = WebServer(env)
     stalled = reader = None
@@ -91,13 +105,16 @@ def test_a_client_that_stops_reading_loses_counted_telemetry_and_does_not_hold_u
         reader.wait(lambda f: f["type"] == "snapshot", "the snapshot")
         drones = [f"bp{uuid.uuid4().hex[:6]}{i:03d}" for i in range(DRONES)]
         for seq in range(ROUNDS):
+            not_before = time.monotonic() + GAP_S
             pub.publish(keys.TELEMETRY_BATCH, batch.encode([(d, _telemetry(d, seq)) for d in drones]))
-            time.sleep(0.02)
+            # The stalled client's copy of the round is flushed with the reader's (same offers,
+            # same buckets), before the next round can reach the hub.
+            wait_until(lambda n=seq: _samples(reader) >= (n + 1) * DRONES, 30, f"round {seq}", 0.002)
+            time.sleep(max(0.0, not_before - time.monotonic()))
         pub.publish(keys.EVENTS, json.dumps(event_to_dict(LogLine(drones[0], 0, LogLevel.INFO, "the end"))))
         reader.wait(lambda f: f["type"] == "events", "the closing event", timeout_s=30)
 
-        got = [f for f in reader.snapshot() if f["type"] == "telemetry"]
-        assert sum(len(f["drones"]) for f in got) == DRONES * ROUNDS  # the reader missed nothing
+        assert _samples(reader) == DRONES * ROUNDS  # the reader missed nothing
         assert not any(f["type"] == "dropped" for f in reader.snapshot())
 
         frames = _read_frames(stalled)
