@@ -24,9 +24,8 @@ import redis
 from fleet.bridge import batch, keys
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.events import LogLine, event_to_dict
-from fleet.tests.support import migrate
 from tests.ros_probe import wait_until
-from tests.support.ground import LiveSocket, WebServer, create_user
+from tests.support.ground import LiveSocket, web_with_user
 
 DRONES = 100
 ROUNDS = 200  # 100 drones of ~600 bytes a frame: ~12 MB, more than the kernel's socket buffers
@@ -89,14 +88,16 @@ def _telemetry(drone_id: str, seq: int) -> str:
 def test_a_client_that_stops_reading_loses_counted_telemetry_and_does_not_hold_up_a_reader(
     redis_url: str, tmp_path: Path
 ) -> None:
-    database_url = f"sqlite:///{tmp_path / 'web.sqlite3'}"
-    migrate(database_url)
-    token = create_user(database_url, redis_url, "watcher", "viewer")
-    env = {"REDIS_URL": redis_url, "DATABASE_URL": database_url}
     # One frame per publish (no coalescing), so that every sample is a frame delivered or dropped.
-    env |= {"FLEETDECK_WS_MAX_RATE_HZ": str(RATE_HZ), "FLEETDECK_WS_MIN_GAP_MS": "0"}
-    env["FLEETDECK_WS_MAX_BACKLOG"] = "5"
-    web = WebServer(env)
+    web, token = web_with_user(
+        redis_url,
+        tmp_path,
+        "watcher",
+        "viewer",
+        FLEETDECK_WS_MAX_RATE_HZ=str(RATE_HZ),
+        FLEETDECK_WS_MIN_GAP_MS="0",
+        FLEETDECK_WS_MAX_BACKLOG="5",
+    )
     stalled = reader = None
     pub = redis.Redis.from_url(redis_url)
     try:

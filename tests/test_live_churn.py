@@ -21,9 +21,8 @@ from websockets.exceptions import WebSocketException
 
 from fleet.bridge import batch, keys
 from fleet.tests import messages
-from fleet.tests.support import migrate
 from tests.ros_probe import wait_until
-from tests.support.ground import LiveSocket, WebServer, create_user
+from tests.support.ground import LiveSocket, web_with_user
 
 SOCKETS = 2000
 WORKERS = 8
@@ -60,10 +59,7 @@ def _hub_subscriptions(client: redis.Redis) -> int:
 def test_thousands_of_sockets_opened_and_closed_at_once_leave_no_stale_client(
     redis_url: str, tmp_path: Path
 ) -> None:
-    database_url = f"sqlite:///{tmp_path / 'web.sqlite3'}"
-    migrate(database_url)
-    token = create_user(database_url, redis_url, "churner", "viewer")
-    web = WebServer({"REDIS_URL": redis_url, "DATABASE_URL": database_url})
+    web, token = web_with_user(redis_url, tmp_path, "churner", "viewer")
     pub = redis.Redis.from_url(redis_url, decode_responses=True)
     drone = f"churn{uuid.uuid4().hex[:6]}"
     telemetry = json.dumps(messages.telemetry(drone))

@@ -170,6 +170,15 @@ class WebServer(ManagedProcess):
         return False
 
 
+def web_with_user(redis_url: str, tmp: Path, name: str, role: str, **env: str) -> tuple[WebServer, str]:
+    """A web server alone on a fresh migrated SQLite file, with one user of ``role``: it and the
+    user's API token."""
+    database_url = f"sqlite:///{tmp / 'web.sqlite3'}"
+    migrate(database_url)
+    token = create_user(database_url, redis_url, name, role)
+    return WebServer({"REDIS_URL": redis_url, "DATABASE_URL": database_url, **env}), token
+
+
 class GroundStation:
     """Bridge and web server on one SQLite file and one Redis database; always :meth:`stop` it."""
 
