@@ -177,7 +177,10 @@ class FleetClient:
     ) -> tuple[str, dict[str, Any] | None]:
         """Send and wait for the command's first status (``until="start"``: start, queued, or an
         immediate success/failure) or its terminal one (``"end"``). Returns the cmdId and that
-        status (with ``terminal``), or ``None`` on timeout.
+        status (with ``terminal``), or ``None`` on timeout. A command the bridge could not publish
+        within its time to live (``FLEETDECK_COMMAND_TTL_MS``: it was down) is answered with a
+        ``failure`` whose ``reason`` is ``expired`` and ``notSent`` is true; one the drone refused
+        as too old, with ``expired`` or ``clock_skew`` from the agent.
 
         The statuses come on the command's own reply list, not by pub/sub: nothing can be missed
         between sending and listening, and no connection is opened per command (a subscription
