@@ -186,10 +186,10 @@ class Bridge:
             return
         self._started = False
         self._watch.stopping()
-        self.pump.stop()
-        self.monitor.stop()
         if self._watch.dead is not None:
             self._clear_alive()  # now, not after the flushes: commands must get 503 at once
+        self.pump.stop()
+        self.monitor.stop()
         # The spin loop ends first; shutting the context down while spinning deadlocks.
         self._ros_stop.set()
         self._spin_thread.join(5)
