@@ -20,6 +20,7 @@ from fleet.tests.support import BridgeProcess, DroneNode, wait_for, wait_record,
 
 TTL_MS = 1000
 OPERATOR = CommandSource(SourceKind.TOKEN, "operator")
+ARM = {"mode": "action", "cmd": "arm"}
 
 
 def test_a_command_queued_while_the_bridge_was_down_expires_instead_of_being_replayed(
@@ -67,9 +68,18 @@ def test_a_command_queued_while_the_bridge_was_down_expires_instead_of_being_rep
         assert text.startswith("Not sent land (by token operator): expired, the command was")
         assert "dropped command message (expired)" in second.output()
 
-        # A command sent now is published as usual.
-        cmd_id = client.send_command("late01", {"mode": "action", "cmd": "arm"}, OPERATOR)
-        wait_for(lambda: [c for c in node.commands_for("late01") if c["cmdId"] == cmd_id], 10, "arm")
+        # A command sent now is published as usual (sent again every few seconds: DDS drops what
+        # the new bridge publishes before it has matched this node's subscription).
+        sent: list[tuple[str, float]] = []
+
+        def published() -> bool:
+            if not sent or time.monotonic() - sent[-1][1] > 3:
+                sent.append((client.send_command("late01", ARM, OPERATOR), time.monotonic()))
+            arrived = {c["cmdId"] for c in node.commands_for("late01")}
+            return any(cmd_id in arrived for cmd_id, _ in sent)
+
+        wait_for(published, 60, "a fresh command published")
+        assert [c["cmd"] for c in node.commands_for("late01")] == ["arm"] * len(node.commands_for("late01"))
     finally:
         if second is not None:
             second.stop()
