@@ -27,6 +27,11 @@ def _for_django(parse: Callable[P, R]) -> Callable[P, R]:
     return wrapper
 
 
+def env_parsed(parse: Callable[..., R], *args: object) -> R:
+    """Another strict parser (one raising ``SettingsError``) under the same rule."""
+    return _for_django(parse)(*args)
+
+
 env_str = _for_django(_env.env_str)
 env_bool = _for_django(_env.env_bool)
 env_int = _for_django(_env.env_int)

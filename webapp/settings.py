@@ -11,7 +11,8 @@ from pathlib import Path
 import dj_database_url
 from django.core.exceptions import ImproperlyConfigured
 
-from webapp.env import env_bool, env_float, env_int, env_list, env_str
+from webapp.env import env_bool, env_float, env_int, env_list, env_parsed, env_str
+from webapp.pages import settings as pages_env
 
 BASE_DIR = Path(__file__).resolve().parent.parent
 VAR_DIR = Path(env_str("FLEETDECK_VAR_DIR", str(BASE_DIR / "var")))
@@ -124,6 +125,44 @@ USE_TZ = True
 
 STATIC_URL = "static/"
 STATIC_ROOT = BASE_DIR / "staticfiles"
+
+# -- Browser pages (webapp/pages, webapp/templates, frontend/) --------------------------------
+# The front-end build (frontend/dist, content-hashed names) is served by ServeStatic, the ASGI
+# version of WhiteNoise, straight from the finders (no collectstatic step); the pages' templates
+# load it through the manifest (webapp/pages/assets.py).
+FLEETDECK_FRONTEND_DIST = Path(env_str("FLEETDECK_FRONTEND_DIST", str(BASE_DIR / "frontend" / "dist")))
+STATICFILES_DIRS = [FLEETDECK_FRONTEND_DIST]
+INSTALLED_APPS.append("servestatic")
+MIDDLEWARE.insert(
+    MIDDLEWARE.index("django.middleware.security.SecurityMiddleware") + 1,
+    "servestatic.middleware.ServeStaticMiddleware",
+)
+SERVESTATIC_USE_FINDERS = True
+# Vite names every built file <name>-<8-character hash>.<ext>: cacheable for ever.
+SERVESTATIC_IMMUTABLE_FILE_TEST = r"^.+-[0-9A-Za-z_-]{8}\.[0-9a-z]+$"
+TEMPLATES[0]["DIRS"].append(BASE_DIR / "webapp" / "templates")
+TEMPLATES[0]["OPTIONS"]["builtins"] = ["webapp.pages.assets"]
+TEMPLATES[0]["OPTIONS"]["context_processors"].append("webapp.pages.context.user_role")
+LOGIN_URL = "login"
+LOGIN_REDIRECT_URL = "fleet"
+LOGOUT_REDIRECT_URL = "login"
+# The map: an XYZ tile URL (OpenStreetMap by default; "none" for the coordinate grid only), or a
+# local tile folder for the field (FLEETDECK_TILES_DIR, <z>/<x>/<y>.png, served at /tiles/).
+FLEETDECK_TILES_DIR = env_parsed(pages_env.env_directory, "FLEETDECK_TILES_DIR")
+FLEETDECK_TILE_URL = env_parsed(
+    pages_env.env_tile_url,
+    "FLEETDECK_TILE_URL",
+    pages_env.OSM_TILE_URL if FLEETDECK_TILES_DIR is None else pages_env.LOCAL_TILE_URL,
+)
+FLEETDECK_TILE_ATTRIBUTION = env_str(
+    "FLEETDECK_TILE_ATTRIBUTION",
+    pages_env.OSM_ATTRIBUTION if FLEETDECK_TILE_URL == pages_env.OSM_TILE_URL else "",
+)
+FLEETDECK_TILE_MAX_ZOOM = env_int("FLEETDECK_TILE_MAX_ZOOM", 19, minimum=1, maximum=24)
+#: Where the ground station stands ("lat,lon[,alt]"), drawn on the map; unset: not drawn.
+FLEETDECK_GROUND_POSITION = env_parsed(pages_env.env_position, "FLEETDECK_GROUND_POSITION")
+#: How much of each drone's track the fleet map keeps (minutes).
+FLEETDECK_TRAIL_MINUTES = env_float("FLEETDECK_TRAIL_MINUTES", 5.0, minimum=0.1, maximum=120.0)
 
 # Redis: live state, the channel layer and the Celery broker. `./fleetdeck run` and the test
 # fixtures export REDIS_URL (a private server from webapp.redis_server unless one is given).

@@ -8,7 +8,7 @@ the mission side. ``at_ms`` is the ground clock when the updater produced the ev
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
@@ -83,7 +83,9 @@ class StateChanged:
 
 @dataclass(frozen=True, slots=True)
 class CommandUpdate:
-    """A status about one command; ``terminal`` once the command will report nothing more."""
+    """A status about one command; ``terminal`` once the command will report nothing more.
+    ``params`` are the command's parameters as far as the ground knows them (those it sent, and
+    the target a starting goto or move reports): where the command flies, for the map."""
 
     drone_id: str
     at_ms: int
@@ -93,6 +95,7 @@ class CommandUpdate:
     description: str
     reason: str | None
     terminal: bool
+    params: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)

@@ -344,7 +344,15 @@ class StatusUpdater:
         level, line = text.describe_command_status(state, cmd, params, reason)
         events.append(
             CommandUpdate(
-                drone.drone_id, now, cmd, cmd_id, state, text.describe_command(cmd, params), reason, terminal
+                drone.drone_id,
+                now,
+                cmd,
+                cmd_id,
+                state,
+                text.describe_command(cmd, params),
+                reason,
+                terminal,
+                params,
             )
         )
         self._log(events, drone, now, level, line)

@@ -99,7 +99,15 @@ def test_a_started_command_becomes_the_current_command_and_makes_the_drone_activ
     assert drone.state is DroneState.ACTIVE
     assert (
         CommandUpdate(
-            "drone01", clock.now, "takeoff", "c1", "start", "Takeoff with altitude 3.0m", None, False
+            "drone01",
+            clock.now,
+            "takeoff",
+            "c1",
+            "start",
+            "Takeoff with altitude 3.0m",
+            None,
+            False,
+            {"alt": 3.0},
         )
         in events
     )
@@ -114,6 +122,17 @@ def test_finishing_the_command_clears_it_and_reports_a_terminal_update() -> None
     assert (update.state, update.terminal, update.cmd_id) == ("finish", True, "c1")
     assert updater.drones["drone01"].current_command is None
     assert updater.drones["drone01"].state is DroneState.HOLD
+
+
+def test_the_updates_of_a_sent_goto_carry_its_target_for_the_map() -> None:
+    updater, clock = make_updater()
+    updater.apply_telemetry(flying(clock))
+    sent = command(clock, "goto", cmdId="g1", speed=3.0, **GOTO_1)
+    updater.record_command(sent, CommandSource(SourceKind.USER, "olga"))
+    # The agent's start names no coordinates: the sent command provides them.
+    events = updater.apply_status(command_status(clock, "goto", "start", cmdId="g1"))
+    update = next(e for e in events if isinstance(e, CommandUpdate))
+    assert update.params == {**GOTO_1, "speed": 3.0}
 
 
 def test_every_end_state_clears_the_matching_command() -> None:

@@ -1,0 +1,75 @@
+/**
+ * The frames of /ws/fleet (docs/api.md, fleet/live/consumers.py), and a parser that refuses
+ * anything else by name rather than letting an unexpected shape reach the map.
+ */
+import type { FleetEvent, Telemetry } from "../generated/protocol";
+import type { DroneRecord } from "./types";
+
+export interface SnapshotFrame {
+  type: "snapshot";
+  drones: Record<string, { record: DroneRecord | null; telemetry: Telemetry | null }>;
+}
+
+export interface TelemetryFrame {
+  type: "telemetry";
+  drones: Record<string, Telemetry>;
+}
+
+export interface EventsFrame {
+  type: "events";
+  events: FleetEvent[];
+}
+
+export interface DroppedFrame {
+  type: "dropped";
+  count: number;
+  total: number;
+}
+
+/** The ground lost (ok: false) or regained (ok: true, a snapshot follows) its Redis subscription. */
+export interface LiveStateFrame {
+  type: "live";
+  ok: boolean;
+  detail?: string;
+}
+
+export type LiveFrame = SnapshotFrame | TelemetryFrame | EventsFrame | DroppedFrame | LiveStateFrame;
+
+export class FrameError extends Error {
+  constructor(message: string) {
+    super(message);
+    this.name = "FrameError";
+  }
+}
+
+function isObject(value: unknown): value is Record<string, unknown> {
+  return typeof value === "object" && value !== null && !Array.isArray(value);
+}
+
+/** The frame in `text`, or a FrameError saying what was wrong with it. */
+export function parseFrame(text: string): LiveFrame {
+  let value: unknown;
+  try {
+    value = JSON.parse(text);
+  } catch {
+    throw new FrameError(`not JSON: ${text.slice(0, 80)}`);
+  }
+  if (!isObject(value)) throw new FrameError("not a JSON object");
+  switch (value.type) {
+    case "snapshot":
+    case "telemetry":
+      if (!isObject(value.drones)) throw new FrameError(`${value.type} frame without a drones object`);
+      return value as unknown as LiveFrame;
+    case "events":
+      if (!Array.isArray(value.events)) throw new FrameError("events frame without an events list");
+      return value as unknown as EventsFrame;
+    case "dropped":
+      if (typeof value.count !== "number") throw new FrameError("dropped frame without a count");
+      return value as unknown as DroppedFrame;
+    case "live":
+      if (typeof value.ok !== "boolean") throw new FrameError("live frame without ok");
+      return value as unknown as LiveStateFrame;
+    default:
+      throw new FrameError(`unknown frame type ${JSON.stringify(value.type)}`);
+  }
+}
