@@ -1,0 +1,146 @@
+import { describe, expect, it } from "vitest";
+import { Backoff } from "./backoff";
+import { LiveClient, type LinkStatus, type SocketLike, type Timers } from "./live";
+
+class FakeSocket implements SocketLike {
+  onopen: ((event: Event) => void) | null = null;
+  onmessage: ((event: MessageEvent) => void) | null = null;
+  onclose: ((event: CloseEvent) => void) | null = null;
+  onerror: ((event: Event) => void) | null = null;
+  closedWith: number | null = null;
+
+  receive(frame: unknown): void {
+    this.onmessage?.({ data: JSON.stringify(frame) } as MessageEvent);
+  }
+
+  drop(code: number): void {
+    this.onclose?.({ code } as CloseEvent);
+  }
+
+  close(code?: number): void {
+    this.closedWith = code ?? 1000;
+  }
+}
+
+class FakeTimers implements Timers {
+  pending: Array<{ handle: number; ms: number; callback: () => void }> = [];
+  private next = 1;
+
+  setTimeout(callback: () => void, ms: number): number {
+    const handle = this.next++;
+    this.pending.push({ handle, ms, callback });
+    return handle;
+  }
+
+  clearTimeout(handle: number): void {
+    this.pending = this.pending.filter((t) => t.handle !== handle);
+  }
+
+  fire(): number {
+    const timer = this.pending.shift()!;
+    timer.callback();
+    return timer.ms;
+  }
+}
+
+function setUp() {
+  const sockets: FakeSocket[] = [];
+  const timers = new FakeTimers();
+  const seen: { statuses: LinkStatus[]; snapshots: number; telemetry: number; unauthenticated: number } = {
+    statuses: [],
+    snapshots: 0,
+    telemetry: 0,
+    unauthenticated: 0,
+  };
+  const client = new LiveClient(
+    "ws://ground/ws/fleet",
+    {
+      snapshot: () => (seen.snapshots += 1),
+      telemetry: () => (seen.telemetry += 1),
+      events: () => undefined,
+      status: (s) => seen.statuses.push(s),
+      unauthenticated: () => (seen.unauthenticated += 1),
+    },
+    {
+      socket: () => {
+        const socket = new FakeSocket();
+        sockets.push(socket);
+        return socket;
+      },
+      backoff: new Backoff(500, 8000, 0),
+      timers,
+    },
+  );
+  return { client, sockets, timers, seen };
+}
+
+describe("LiveClient", () => {
+  it("is live once the first snapshot arrives, not when the socket opens", () => {
+    const { client, sockets, seen } = setUp();
+    client.start();
+    expect(client.status.state).toBe("connecting");
+    sockets[0]!.receive({ type: "snapshot", drones: {} });
+    expect(client.status.state).toBe("live");
+    expect(seen.snapshots).toBe(1);
+  });
+
+  it("reconnects after a drop with growing delays, and starts over after a snapshot", () => {
+    const { client, sockets, timers, seen } = setUp();
+    client.start();
+    sockets[0]!.receive({ type: "snapshot", drones: {} });
+    sockets[0]!.drop(1006);
+    expect(client.status).toMatchObject({ state: "reconnecting", retryInMs: 500 });
+    expect(timers.fire()).toBe(500);
+    sockets[1]!.drop(1006);
+    expect(timers.fire()).toBe(1000);
+    sockets[2]!.drop(1006);
+    expect(timers.fire()).toBe(2000);
+    // The new connection's snapshot replaces what the page knew and resets the back-off.
+    sockets[3]!.receive({ type: "snapshot", drones: {} });
+    expect(seen.snapshots).toBe(2);
+    expect(client.status.state).toBe("live");
+    sockets[3]!.drop(1011);
+    expect(client.status).toMatchObject({ state: "reconnecting", retryInMs: 500 });
+    expect(client.status.detail).toContain("Redis");
+  });
+
+  it("stops for good and says so when the session is gone", () => {
+    const { client, sockets, timers, seen } = setUp();
+    client.start();
+    sockets[0]!.drop(4401);
+    expect(client.status.state).toBe("closed");
+    expect(seen.unauthenticated).toBe(1);
+    expect(timers.pending).toHaveLength(0);
+  });
+
+  it("shows the ground's lost live feed until the snapshot that follows its return", () => {
+    const { client, sockets } = setUp();
+    client.start();
+    sockets[0]!.receive({ type: "snapshot", drones: {} });
+    sockets[0]!.receive({ type: "live", ok: false, detail: "Redis subscription lost" });
+    expect(client.status).toMatchObject({ state: "degraded", detail: "Redis subscription lost" });
+    sockets[0]!.receive({ type: "live", ok: true });
+    expect(client.status.state).toBe("degraded");
+    sockets[0]!.receive({ type: "snapshot", drones: {} });
+    expect(client.status.state).toBe("live");
+  });
+
+  it("counts a frame it cannot read and goes on with the next", () => {
+    const { client, sockets, seen } = setUp();
+    client.start();
+    sockets[0]!.onmessage?.({ data: "garbage" } as MessageEvent);
+    sockets[0]!.receive({ type: "telemetry", drones: {} });
+    expect(client.badFrameCount).toBe(1);
+    expect(seen.telemetry).toBe(1);
+  });
+
+  it("ignores the old socket's close after stop()", () => {
+    const { client, sockets, timers } = setUp();
+    client.start();
+    client.stop();
+    expect(sockets[0]!.closedWith).toBe(1000);
+    sockets[0]!.drop(1006);
+    expect(timers.pending).toHaveLength(0);
+    expect(client.status.state).toBe("closed");
+  });
+});
