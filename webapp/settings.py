@@ -138,8 +138,7 @@ MIDDLEWARE.insert(
     "servestatic.middleware.ServeStaticMiddleware",
 )
 SERVESTATIC_USE_FINDERS = True
-# Vite names every built file <name>-<8-character hash>.<ext>: cacheable for ever.
-SERVESTATIC_IMMUTABLE_FILE_TEST = r"^.+-[0-9A-Za-z_-]{8}\.[0-9a-z]+$"
+SERVESTATIC_ADD_HEADERS_FUNCTION = pages_env.cache_headers
 TEMPLATES[0]["DIRS"].append(BASE_DIR / "webapp" / "templates")
 TEMPLATES[0]["OPTIONS"]["builtins"] = ["webapp.pages.assets"]
 TEMPLATES[0]["OPTIONS"]["context_processors"].append("webapp.pages.context.user_role")

@@ -10,6 +10,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from fleet.domain.env import SettingsError
 
@@ -21,6 +22,8 @@ LOCAL_TILE_URL = "/tiles/{z}/{x}/{y}.png"
 #: FLEETDECK_TILE_URL=none: no tiles at all, the coordinate grid only.
 NO_TILES = "none"
 _TEMPLATE_PART = re.compile(r"\{[a-z]\}")
+#: A file of the front-end build: Vite names it <name>-<8-character content hash>.<ext>.
+_HASHED_BUILD_FILE = re.compile(r"/assets/[^/]+-[0-9A-Za-z_-]{8}\.[0-9a-z]+$")
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,3 +94,11 @@ def env_tile_url(name: str, default: str, environ: Mapping[str, str] | None = No
             "a tile URL template with {z}, {x} and {y} starting with http://, https:// or /, or 'none'",
         )
     return value
+
+
+def cache_headers(headers: Any, path: str, url: str) -> None:
+    """``SERVESTATIC_ADD_HEADERS_FUNCTION``: the build's hashed files never change under their
+    name, so browsers may keep them for good (ServeStatic's own test only knows Django's
+    manifest storage)."""
+    if _HASHED_BUILD_FILE.search(url):
+        headers["Cache-Control"] = "max-age=315360000, public, immutable"

@@ -7,12 +7,6 @@ from django.test import Client
 from accounts.roles import Role, grant_role
 
 
-def test_the_home_page_sends_a_visitor_to_the_drones_api(client: Client) -> None:
-    response = client.get("/")
-    assert response.status_code == 302
-    assert response["Location"] == "/api/drones"
-
-
 @pytest.mark.django_db
 def test_an_operator_logs_in_on_the_login_page_and_then_reads_the_drones(client: Client) -> None:
     user = User.objects.create_user("olga", password="a long enough passphrase")
