@@ -22,7 +22,7 @@ import yaml
 
 from agent.protocol.schemas import COMMAND_MODES
 from agent.sim.control import request as control_request
-from tests.isolation import free_port
+from tests.isolation import free_port, free_port_base
 from tests.ros_probe import RosProbe, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -75,7 +75,12 @@ class Simulator(ManagedProcess):
         self, autopilots: list[str], speedup: float = 4.0, seed: int = 1, config: Path | None = None
     ):
         self.autopilots = autopilots
-        self.ports = [(free_port("udp"), free_port("tcp")) for _ in autopilots]
+        if len(autopilots) == 1:
+            self.ports = [(free_port("udp"), free_port("tcp"))]
+        else:  # vehicle i on base+i (UDP) and base+10*i (TCP): blocks known to be free
+            count = len(autopilots)
+            udp_base, tcp_base = free_port_base(count, 1, "udp"), free_port_base(count, 10, "tcp")
+            self.ports = [(udp_base + i, tcp_base + 10 * i) for i in range(count)]
         self.control_port = free_port("tcp")
         argv = [sys.executable, "-m", "agent.sim", "--speedup", str(speedup), "--seed", str(seed)]
         argv += ["--control-port", str(self.control_port), "--bind", "127.0.0.1"]
@@ -83,8 +88,7 @@ class Simulator(ManagedProcess):
             argv += ["-c", str(config)]
         else:
             argv += ["-n", str(len(autopilots)), "--autopilot", autopilots[0]]
-        # Vehicle i listens on base+i (UDP) and base+10*i (TCP): one vehicle per process keeps the
-        # free ports exact, so tests start one simulator per vehicle unless they need a shared one.
+        # Vehicle i listens on base+i (UDP) and base+10*i (TCP).
         udp, tcp = self.ports[0]
         argv += ["--udp-base", str(udp), "--tcp-base", str(tcp)]
         super().__init__(f"sim-{udp}", argv)

@@ -125,9 +125,9 @@ def log_texts(lines: list[str], drone_id: str) -> list[str]:
     return [line.split(marker, 1)[1] for line in lines if marker in line]
 
 
-def create_user(database_url: str, redis_url: str, name: str, role: str) -> str:
+def create_user(database_url: str, redis_url: str, name: str, role: str, password: str | None = None) -> str:
     """Create a user with ``role`` by ``manage.py create_operator``, as an administrator would, and
-    return its API token."""
+    return its API token; ``password`` is generated unless given (to log in through a page)."""
     done = subprocess.run(
         [
             sys.executable,
@@ -137,7 +137,7 @@ def create_user(database_url: str, redis_url: str, name: str, role: str) -> str:
             "--role",
             role,
             "--token",
-            f"--password={secrets.token_urlsafe(12)}",  # "=": a generated one may start with "-"
+            f"--password={password or secrets.token_urlsafe(12)}",  # "=": a generated one may start with "-"
         ],
         cwd=ROOT,
         env={**os.environ, "DATABASE_URL": database_url, "REDIS_URL": redis_url},
@@ -152,10 +152,11 @@ def create_user(database_url: str, redis_url: str, name: str, role: str) -> str:
 
 
 class WebServer(ManagedProcess):
-    """``python -m daphne webapp.asgi:application`` on a free port."""
+    """``python -m daphne webapp.asgi:application`` on a free port, or on ``port`` (a restart)."""
 
-    def __init__(self, env: dict[str, str]):
-        self.port = free_port("tcp")
+    def __init__(self, env: dict[str, str], port: int | None = None):
+        self.env = env
+        self.port = free_port("tcp") if port is None else port
         self.base_url = f"http://127.0.0.1:{self.port}"
         argv = [sys.executable, "-m", "daphne", "-b", "127.0.0.1", "-p", str(self.port)]
         argv += ["--access-log", os.devnull]  # one line per poll would bury the errors
@@ -192,9 +193,19 @@ class GroundStation:
         assert self.web is not None
         return Api(self.web.base_url, token)
 
-    def user(self, name: str, role: str) -> str:
+    def user(self, name: str, role: str, password: str | None = None) -> str:
         """Create a user with ``role`` by ``manage.py create_operator`` and return its API token."""
-        return create_user(self.database_url, self.redis_url, name, role)
+        return create_user(self.database_url, self.redis_url, name, role, password)
+
+    def stop_web(self) -> None:
+        """Stop the web server (every websocket drops); :meth:`start_web` brings it back."""
+        assert self.web is not None
+        self.web.stop()
+
+    def start_web(self) -> None:
+        """The web server again, on the port it had."""
+        assert self.web is not None
+        self.web = WebServer(self.web.env, self.web.port)
 
     def ws_url(self, token: str) -> str:
         assert self.web is not None

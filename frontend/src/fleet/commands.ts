@@ -108,30 +108,52 @@ export class CommandTracker {
 
 /**
  * Send `body` to `droneId` and report its progress: sending, then the API's refusal in words
- * (400/409 ...) or "Sent", then each status the drone reports. Returns whether it was accepted.
+ * (400/409 ...) or "Sent", then each status the drone reports. The promise resolves with the
+ * refusal or the last status; with `answerWithinMs`, with a failure of its own if no last status
+ * came by then (later statuses are still reported).
  */
-export async function sendTracked(
+export function sendTracked(
   rest: RestClient,
   tracker: CommandTracker,
   droneId: string,
   body: CommandBody,
   report: (progress: Progress) => void,
-): Promise<boolean> {
-  const cmdId = newCommandId();
-  let heard = false;
-  const stop = tracker.watch(cmdId, (event) => {
-    heard = true;
-    report(progressOf(event));
+  answerWithinMs = 0,
+): Promise<Progress> {
+  return new Promise((resolve) => {
+    const cmdId = newCommandId();
+    let heard = false;
+    let timer: number | null = null;
+    const finish = (progress: Progress): void => {
+      if (timer !== null) clearTimeout(timer);
+      resolve(progress);
+    };
+    const stop = tracker.watch(cmdId, (event) => {
+      heard = true;
+      const progress = progressOf(event);
+      report(progress);
+      if (progress.done) finish(progress);
+    });
+    report({ level: "pending", text: "Sending…", done: false });
+    rest.command(droneId, { ...body, cmdId }).then(
+      () => {
+        // The drone may have answered before the HTTP response came back: keep its word then.
+        if (!heard) report({ level: "pending", text: "Sent, waiting for the drone…", done: false });
+        if (answerWithinMs > 0) {
+          timer = setTimeout(() => {
+            const text = `No answer from ${droneId} within ${Math.round(answerWithinMs / 1000)} s`;
+            const progress: Progress = { level: "error", text, done: true };
+            report(progress);
+            resolve(progress);
+          }, answerWithinMs) as unknown as number;
+        }
+      },
+      (error: unknown) => {
+        stop();
+        const progress: Progress = { level: "error", text: describeError(error), done: true };
+        report(progress);
+        finish(progress);
+      },
+    );
   });
-  report({ level: "pending", text: "Sending…", done: false });
-  try {
-    await rest.command(droneId, { ...body, cmdId });
-  } catch (error) {
-    stop();
-    report({ level: "error", text: describeError(error), done: true });
-    return false;
-  }
-  // The drone may have answered before the HTTP response came back: keep its word then.
-  if (!heard) report({ level: "pending", text: "Sent, waiting for the drone…", done: false });
-  return true;
 }

@@ -133,7 +133,7 @@ def test_a_rebuild_is_picked_up_without_a_restart(dist: Path) -> None:
 
 def test_a_manifest_without_the_entry_is_refused(dist: Path) -> None:
     (dist / ".vite" / "manifest.json").write_text('{"other.ts": {"file": "x.js"}}')
-    with pytest.raises(FrontendNotBuilt, match="has no entry 'src/main.ts'"):
+    with pytest.raises(FrontendNotBuilt, match=r"has no entry 'src/main\.ts'"):
         Manifest(dist).assets(None)
 
 

@@ -82,7 +82,11 @@ def test_the_build_is_served_by_the_asgi_app_and_hashed_files_are_cached_for_eve
 
 @pytest.mark.parametrize(
     ("variable", "value"),
-    [("FLEETDECK_GROUND_POSITION", "40.6"), ("FLEETDECK_TILE_URL", "tiles"), ("FLEETDECK_TILES_DIR", "/nowhere")],
+    [
+        ("FLEETDECK_GROUND_POSITION", "40.6"),
+        ("FLEETDECK_TILE_URL", "tiles"),
+        ("FLEETDECK_TILES_DIR", "/nowhere"),
+    ],
 )
 def test_a_bad_page_setting_stops_django_naming_it(tmp_path: Path, variable: str, value: str) -> None:
     result = run_with_settings(

@@ -34,6 +34,8 @@ export interface MapPicker {
 
 const DEFAULT_TAKEOFF_M = 5;
 const DEFAULT_GOTO_M = 10;
+/** How long take-off waits for the arm it sends first. */
+const ARM_ANSWER_MS = 15_000;
 
 interface NumberField {
   input: HTMLInputElement;
@@ -208,29 +210,49 @@ export class CommandPanel {
     element.className = `command-result${progress === null ? "" : ` ${progress.level}`}`;
   }
 
-  /** Build, check and send; the outcome goes to the result line `resultName`. */
-  private async send(cmd: CommandName, params: Params, resultName: string, labels: Record<string, string> = {}): Promise<void> {
+  /**
+   * Build, check and send; the outcome goes to the result line `resultName`, each line of it
+   * prefixed by `prefix`. Resolves with the last status when `answerWithinMs` is given, else
+   * once the command is sent (or refused).
+   */
+  private async send(
+    cmd: CommandName,
+    params: Params,
+    resultName: string,
+    labels: Record<string, string> = {},
+    options: { prefix?: string; answerWithinMs?: number } = {},
+  ): Promise<Progress> {
     const id = this.droneId;
     const result = this.results.get(resultName)!;
-    if (id === null) return;
+    const prefix = options.prefix ?? "";
+    if (id === null) return { level: "error", text: "No drone selected", done: true };
     let body;
     try {
       body = buildCommand(cmd, params);
     } catch (error) {
       if (error instanceof InvalidCommand) {
         const text = Object.entries(error.fieldErrors).map(([f, m]) => `${labels[f] ?? f} ${m}`).join("; ");
-        this.report(result, { level: "error", text: `Not sent: ${text}.`, done: true });
-        return;
+        const refused: Progress = { level: "error", text: `Not sent: ${text}.`, done: true };
+        this.report(result, refused);
+        return refused;
       }
       throw error;
     }
-    await sendTracked(this.rest, this.tracker, id, body, (progress) => {
-      if (this.droneId === id) this.report(result, progress);
-    });
+    const sending = sendTracked(
+      this.rest,
+      this.tracker,
+      id,
+      body,
+      (progress) => {
+        if (this.droneId === id) this.report(result, { ...progress, text: prefix + progress.text });
+      },
+      options.answerWithinMs ?? 0,
+    );
+    return options.answerWithinMs === undefined ? { level: "pending", text: "", done: false } : sending;
   }
 
-  private simple(cmd: CommandName, resultName: string): Promise<void> {
-    return this.send(cmd, {}, resultName);
+  private async simple(cmd: CommandName, resultName: string): Promise<void> {
+    await this.send(cmd, {}, resultName);
   }
 
   private async disarm(): Promise<void> {
@@ -251,12 +273,21 @@ export class CommandPanel {
     const view = this.view();
     if (view === null) return;
     const alt = read(this.takeoffAlt);
+    // As ground stations do, take-off arms a disarmed drone first (autopilots disarm a drone left
+    // armed on the ground after a few seconds, so "arm, then take off" often fails in practice).
+    const disarmed = view.telemetry !== null && !view.telemetry.armed;
+    const climb = `climb to ${alt === null ? "its default altitude" : fmt.metres(alt)} above home`;
     const ok = await confirmAction({
       title: `Take off ${view.id}?`,
-      body: `${view.id} will climb to ${alt === null ? "its default altitude" : fmt.metres(alt)} above home. Check that the area around it is clear.`,
+      body: `${view.id} will ${disarmed ? `be armed, then ${climb}` : climb}. Check that the area around it is clear.`,
       confirmLabel: "Take off",
     });
-    if (ok) await this.send("takeoff", { alt }, "takeoff", { alt: "altitude" });
+    if (!ok) return;
+    if (disarmed) {
+      const armed = await this.send("arm", {}, "takeoff", {}, { prefix: "Arming: ", answerWithinMs: ARM_ANSWER_MS });
+      if (armed.level !== "ok") return;
+    }
+    await this.send("takeoff", { alt }, "takeoff", { alt: "altitude" });
   }
 
   private async goto(): Promise<void> {
@@ -295,14 +326,14 @@ export class CommandPanel {
     await this.send("goto", params, "goto", { lat: "latitude", lon: "longitude", alt: "altitude", speed: "speed", yaw: "heading" });
   }
 
-  private move(): Promise<void> {
+  private async move(): Promise<void> {
     const params: Params = { x: read(this.moveX), y: read(this.moveY), z: read(this.moveZ), speed: read(this.moveSpeed) };
     for (const key of Object.keys(params)) if (params[key] === null) delete params[key];
-    return this.send("move", params, "move", { x: "right", y: "forward", z: "up", speed: "speed" });
+    await this.send("move", params, "move", { x: "right", y: "forward", z: "up", speed: "speed" });
   }
 
-  private turn(): Promise<void> {
-    return this.send("turn", { deg: read(this.turnDeg) }, "turn", { deg: "angle" });
+  private async turn(): Promise<void> {
+    await this.send("turn", { deg: read(this.turnDeg) }, "turn", { deg: "angle" });
   }
 
   private togglePick(): void {

@@ -1,0 +1,259 @@
+"""Front-end benchmark (not a test): the fleet page in headless Chromium with N synthetic drones at
+5 Hz, through the real path (ROS 2 → bridge → Redis → daphne → /ws/fleet → the page).
+
+    .venv/bin/python bench/bench_frontend.py --drones 200,1000 [--seconds 15] [--loads 3]
+
+Per N: ``bench/load_telemetry.py`` publishes N drones' telemetry on the bridge's topic; once the
+ground knows all N, a viewer logged in through the login page opens the fleet page (built front-end,
+served by daphne as ``./fleetdeck run`` serves it) with one drone selected, and the page reports
+
+- *first drone drawn*: from the navigation's start (``performance.timeOrigin``) to the first canvas
+  frame that showed a drone, over ``--loads`` page loads (median and worst);
+- *fps*: animation frames the page delivered per second over ``--seconds`` while telemetry streams
+  (requestAnimationFrame callbacks: a main thread busy with frames, list or panel updates delivers
+  fewer), with the 95th-percentile and worst frame interval;
+- *map redraws* per second and the draw's duration (p50, p95), telemetry samples received per
+  second, and samples the server dropped because the page read too slowly.
+
+Targets: ≥ 50 fps with 200 drones, ≥ 30 fps with 1,000, first drone drawn ≤ 1 s. The browser,
+daphne, the bridge and the load generator share this machine's two cores; each row starts by
+measuring how late a 1 ms sleep wakes up, so a busy host shows as such.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import redis
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from common import (
+    bridge_env,
+    create_user,
+    free_port,
+    migrate,
+    percentile,
+    start_bridge,
+    start_daphne,
+    wake_up_lateness,
+)
+
+from tests.support.browser import chromium, log_in
+
+ROOT = Path(__file__).resolve().parents[1]
+PREFIX = "load"
+USER, PASSWORD = "bench-viewer", "bench-pw-1"  # common.create_user's password
+#: The web server as deployed (docs/deployment.md), and the map without tiles (no internet here).
+PAGE_ENV = {
+    "DEBUG": "0",
+    "SECRET_KEY": "bench-only-" + os.urandom(16).hex(),
+    "ALLOWED_HOSTS": "127.0.0.1",
+    "LOG_LEVEL": "WARNING",
+    "FLEETDECK_TILE_URL": "none",
+}
+
+#: Runs in the page: animation frames for `seconds`, and what the page drew and received meanwhile.
+MEASURE_JS = """
+async (seconds) => {
+  const fd = window.fleetdeck;
+  const drawsBefore = fd.layer.stats.frames;
+  const versionBefore = fd.store.version;
+  const droppedBefore = fd.dropped.samples;
+  const drawTimes = [];
+  let lastDraws = drawsBefore;
+  const intervals = [];
+  const started = performance.now();
+  let last = started;
+  await new Promise((resolve) => {
+    const tick = (now) => {
+      intervals.push(now - last);
+      last = now;
+      if (fd.layer.stats.frames !== lastDraws) {
+        lastDraws = fd.layer.stats.frames;
+        drawTimes.push(fd.layer.stats.lastDrawMs);
+      }
+      if (now - started < seconds * 1000) requestAnimationFrame(tick);
+      else resolve();
+    };
+    requestAnimationFrame(tick);
+  });
+  const elapsed = (performance.now() - started) / 1000;
+  let received = 0;
+  for (const view of fd.store.drones.values()) received += view.telemetry ? 1 : 0;
+  return {
+    elapsed,
+    frames: intervals.length,
+    intervals,
+    draws: fd.layer.stats.frames - drawsBefore,
+    drawTimes,
+    storeUpdates: fd.store.version - versionBefore,
+    dropped: fd.dropped.samples - droppedBefore,
+    drawnDrones: fd.layer.stats.drawnDrones,
+    withTelemetry: received,
+    link: fd.linkStatus().state,
+  };
+}
+"""
+
+#: Counts telemetry samples as they arrive (installed before the measurement).
+COUNT_SAMPLES_JS = """
+() => {
+  const fd = window.fleetdeck;
+  const original = fd.store.applyTelemetry.bind(fd.store);
+  window.__samples = 0;
+  fd.store.applyTelemetry = (frame) => {
+    window.__samples += Object.keys(frame.drones).length;
+    original(frame);
+  };
+}
+"""
+
+
+def wait_drones(client: redis.Redis, n: int, timeout_s: float = 60) -> None:
+    deadline = time.monotonic() + timeout_s
+    while client.scard("fd:drones") < n:
+        if time.monotonic() > deadline:
+            raise RuntimeError(
+                f"the ground knows {client.scard('fd:drones')} drones of {n} after {timeout_s} s"
+            )
+        time.sleep(0.2)
+
+
+def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dict[str, Any]:
+    database_url = f"sqlite:///{work / f'db-{n}.sqlite3'}"
+    env = bridge_env({**os.environ, **PAGE_ENV, "FLEETDECK_MAX_DRONES": str(n + 10)}, redis_url, database_url)
+    migrate(env)
+    create_user(env, USER, "viewer")
+    client = redis.Redis.from_url(redis_url, decode_responses=True)
+    client.flushdb()
+    lateness = wake_up_lateness()
+    bridge = start_bridge(env, work / f"bridge-{n}.log", client)
+    port = free_port()
+    web = start_daphne(env, port, work / f"daphne-{n}.log")
+    publish_s = args.warm_up + args.loads * 6 + args.seconds + 10
+    gen = subprocess.Popen(
+        [sys.executable, "bench/load_telemetry.py", "-n", str(n), "--seconds", str(publish_s),
+         "--prefix", PREFIX, "--topic", env["FLEETDECK_TOPIC_TELEM"], "--rate-hz", str(args.rate_hz)],
+        cwd=ROOT, env=env, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    base = f"http://127.0.0.1:{port}"
+    try:
+        wait_drones(client, n)
+        time.sleep(args.warm_up)
+        with chromium() as browser:
+            context = browser.new_context(viewport={"width": 1366, "height": 768})
+            page = context.new_page()
+            errors: list[str] = []
+            page.on("console", lambda m: m.type == "error" and errors.append(m.text))
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            log_in(page, base, USER, PASSWORD)
+            first_drawn = []
+            for _ in range(args.loads):
+                page.goto(f"{base}/")
+                page.wait_for_function(
+                    "() => window.fleetdeck && window.fleetdeck.layer.stats.firstDroneDrawnAt !== null",
+                    timeout=30_000,
+                )
+                first_drawn.append(page.evaluate("() => window.fleetdeck.layer.stats.firstDroneDrawnAt"))
+            page.wait_for_function(
+                f"() => window.fleetdeck.store.drones.size >= {n}"
+                " && window.fleetdeck.linkStatus().state === 'live'",
+                timeout=30_000,
+            )
+            page.evaluate(f"() => window.fleetdeck.select('{PREFIX}0000')")
+            page.evaluate(COUNT_SAMPLES_JS)
+            page.wait_for_timeout(2000)  # the panel's first sensor poll and chart
+            samples_before = page.evaluate("() => window.__samples")
+            got = page.evaluate(MEASURE_JS, args.seconds)
+            samples = page.evaluate("() => window.__samples") - samples_before
+            context.close()
+    finally:
+        gen.terminate()
+        gen.wait(30)
+        web.stop()
+        bridge.stop()
+    intervals = got["intervals"][1:]  # the first interval is from the start, not between frames
+    return {
+        "drones": n,
+        "rate_hz": args.rate_hz,
+        "fps": round(got["frames"] / got["elapsed"], 1),
+        "frame_ms_p95": round(percentile(intervals, 0.95), 1),
+        "frame_ms_max": round(max(intervals), 1),
+        "redraws_per_s": round(got["draws"] / got["elapsed"], 1),
+        "draw_ms_p50": round(percentile(got["drawTimes"], 0.5), 2),
+        "draw_ms_p95": round(percentile(got["drawTimes"], 0.95), 2),
+        "samples_per_s": round(samples / got["elapsed"], 0),
+        "expected_samples_per_s": n * args.rate_hz,
+        "dropped_samples": got["dropped"],
+        "drones_drawn": got["drawnDrones"],
+        "first_drone_drawn_ms_median": round(statistics.median(first_drawn), 0),
+        "first_drone_drawn_ms_max": round(max(first_drawn), 0),
+        "loads": args.loads,
+        "link": got["link"],
+        "console_errors": errors,
+        "sleep_1ms_late_p99_ms": round(lateness["p99"], 2),
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+    }
+
+
+def summary(row: dict[str, Any]) -> str:
+    return (
+        f"{row['drones']} drones at {row['rate_hz']:g} Hz: {row['fps']} fps (frame p95 "
+        f"{row['frame_ms_p95']} ms, max {row['frame_ms_max']} ms), {row['redraws_per_s']} redraws/s "
+        f"(draw p50 {row['draw_ms_p50']} ms, p95 {row['draw_ms_p95']} ms), {row['samples_per_s']:.0f} of "
+        f"{row['expected_samples_per_s']:.0f} samples/s received, {row['dropped_samples']} dropped; "
+        f"first drone drawn {row['first_drone_drawn_ms_median']:.0f} ms (max "
+        f"{row['first_drone_drawn_ms_max']:.0f} ms over {row['loads']} loads); "
+        f"1 ms sleep late p99 {row['sleep_1ms_late_p99_ms']} ms"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--drones", default="200,1000")
+    parser.add_argument("--seconds", type=float, default=15.0, help="fps measurement per row")
+    parser.add_argument("--rate-hz", type=float, default=5.0)
+    parser.add_argument("--loads", type=int, default=3, help="page loads timed per row")
+    parser.add_argument("--warm-up", type=float, default=3.0)
+    parser.add_argument("--json", type=Path, help="also write the results here")
+    args = parser.parse_args()
+
+    from agent.ros_env import apply_defaults
+    from tests.isolation import claim_ros_domain
+    from webapp.redis_server import ensure_redis
+
+    apply_defaults()
+    claim = claim_ros_domain()
+    os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    redis_url = ensure_redis()
+    try:
+        with tempfile.TemporaryDirectory(prefix="bench-frontend-") as tmp:
+            print(f"ROS_DOMAIN_ID={claim.domain_id}, {os.cpu_count()} CPUs, load average "
+                  f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)  # fmt: skip
+            results = []
+            for n in (int(x) for x in args.drones.split(",")):
+                row = run_one(n, args, redis_url, Path(tmp))
+                results.append(row)
+                print(summary(row), flush=True)
+            text = json.dumps(results, indent=1)
+            print(text)
+            if args.json:
+                args.json.write_text(text + "\n")
+    finally:
+        claim.release()
+
+
+if __name__ == "__main__":
+    main()
