@@ -133,6 +133,8 @@ STATIC_ROOT = BASE_DIR / "staticfiles"
 FLEETDECK_FRONTEND_DIST = Path(env_str("FLEETDECK_FRONTEND_DIST", str(BASE_DIR / "frontend" / "dist")))
 STATICFILES_DIRS = [FLEETDECK_FRONTEND_DIST]
 INSTALLED_APPS.append("servestatic")
+# The API docs page (/api/docs) with Swagger UI from this server too, not from a CDN.
+INSTALLED_APPS.append("drf_spectacular_sidecar")
 MIDDLEWARE.insert(
     MIDDLEWARE.index("django.middleware.security.SecurityMiddleware") + 1,
     "servestatic.middleware.ServeStaticMiddleware",
@@ -253,3 +255,8 @@ LOGGING = {
     "handlers": {"console": {"class": "logging.StreamHandler", "formatter": "plain"}},
     "root": {"handlers": ["console"], "level": env_str("LOG_LEVEL", "INFO").upper()},
 }
+
+# Browser pages, continued: Swagger UI's files from drf_spectacular_sidecar (see above).
+SPECTACULAR_SETTINGS.update(
+    {"SWAGGER_UI_DIST": "SIDECAR", "SWAGGER_UI_FAVICON_HREF": "SIDECAR", "REDOC_DIST": "SIDECAR"}
+)

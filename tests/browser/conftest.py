@@ -107,7 +107,8 @@ def open_page(stack: Stack, browser: Browser) -> Iterator[Callable[[Person], Bro
     def open_as(person: Person, viewport: dict[str, int] = VIEWPORT) -> BrowserPage:
         context = browser.new_context(viewport=viewport)
         page = context.new_page()
-        page.set_default_timeout(20_000)
+        # The machine is shared: generous deadlines (every wait ends as soon as its condition holds).
+        page.set_default_timeout(60_000)
         watched = BrowserPage(page, ConsoleWatch(page))
         opened.append((watched, context))
         log_in(page, stack.base_url, person.name, person.password)

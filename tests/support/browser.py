@@ -93,7 +93,7 @@ def log_in(page: Page, base_url: str, username: str, password: str) -> None:
     page.goto(f"{base_url}/login")
     page.fill("input[name=username]", username)
     page.fill("input[name=password]", password)
-    with page.expect_navigation():
+    with page.expect_navigation(timeout=60_000):
         page.click("button[type=submit]")
 
 

@@ -1,6 +1,9 @@
-import { describe, expect, it } from "vitest";
+import { describe, expect, it, vi } from "vitest";
+import { ApiError } from "../api/errors";
+import type { RestClient } from "../api/rest";
 import type { CommandUpdateEvent } from "../generated/protocol";
-import { buildCommand, InvalidCommand, newCommandId, progressOf } from "./commands";
+import { buildCommand, CommandTracker, InvalidCommand, newCommandId, type Progress, progressOf, sendTracked } from "./commands";
+import { FleetStore } from "./store";
 
 describe("buildCommand", () => {
   it("builds a go-to with the protocol's mode", () => {
@@ -65,5 +68,70 @@ describe("newCommandId", () => {
     const ids = new Set(Array.from({ length: 100 }, () => newCommandId(1_700_000_000_000)));
     expect(ids.size).toBe(100);
     for (const id of ids) expect(id.length).toBeLessThanOrEqual(64);
+  });
+});
+
+describe("sendTracked", () => {
+  const event = (cmdId: string, state: string): CommandUpdateEvent => ({
+    event: "CommandUpdate",
+    drone_id: "d1",
+    at_ms: 0,
+    cmd: "arm",
+    cmd_id: cmdId,
+    state,
+    description: "Arm",
+    reason: null,
+    terminal: state !== "start",
+    params: {},
+  });
+
+  function setUp(answer: (cmdId: string) => void) {
+    const store = new FleetStore(60_000);
+    const tracker = new CommandTracker(store);
+    const rest = {
+      command: async (_id: string, body: { cmdId?: string }) => {
+        answer(body.cmdId!);
+        return { cmdId: body.cmdId! };
+      },
+    } as unknown as RestClient;
+    const reports: string[] = [];
+    return { store, tracker, rest, reports, report: (p: Progress) => reports.push(p.text) };
+  }
+
+  it("resolves with the drone's answer even when it came before the HTTP response", async () => {
+    vi.useFakeTimers();
+    try {
+      let store: FleetStore | null = null;
+      const t = setUp((cmdId) => store!.applyEvents({ type: "events", events: [event(cmdId, "success")] }));
+      store = t.store;
+      const done = await sendTracked(t.rest, t.tracker, "d1", { mode: "action", cmd: "arm" }, t.report, 15_000);
+      expect(done).toEqual({ level: "ok", text: "Done", done: true });
+      vi.advanceTimersByTime(20_000); // the answer deadline has nothing left to say
+      expect(t.reports).toEqual(["Sending…", "Done"]);
+    } finally {
+      vi.useRealTimers();
+    }
+  });
+
+  it("gives up with a failure of its own when no answer comes in time", async () => {
+    vi.useFakeTimers();
+    try {
+      const t = setUp(() => undefined);
+      const sending = sendTracked(t.rest, t.tracker, "d1", { mode: "action", cmd: "arm" }, t.report, 15_000);
+      await vi.advanceTimersByTimeAsync(15_000);
+      expect(await sending).toEqual({ level: "error", text: "No answer from d1 within 15 s", done: true });
+    } finally {
+      vi.useRealTimers();
+    }
+  });
+
+  it("reports the API's refusal in words", async () => {
+    const t = setUp(() => undefined);
+    t.rest.command = async () => {
+      throw new ApiError(409, { code: "drone_manual_mode", detail: "d1 cannot take 'arm': a pilot is flying it manually" });
+    };
+    const done = await sendTracked(t.rest, t.tracker, "d1", { mode: "action", cmd: "arm" }, t.report);
+    expect(done.level).toBe("error");
+    expect(done.text).toBe("Refused: a pilot is flying the drone manually. D1 cannot take 'arm': a pilot is flying it manually.");
   });
 });

@@ -123,8 +123,11 @@ export function sendTracked(
   return new Promise((resolve) => {
     const cmdId = newCommandId();
     let heard = false;
+    let settled = false;
     let timer: number | null = null;
     const finish = (progress: Progress): void => {
+      if (settled) return;
+      settled = true;
       if (timer !== null) clearTimeout(timer);
       resolve(progress);
     };
@@ -139,12 +142,12 @@ export function sendTracked(
       () => {
         // The drone may have answered before the HTTP response came back: keep its word then.
         if (!heard) report({ level: "pending", text: "Sent, waiting for the drone…", done: false });
-        if (answerWithinMs > 0) {
+        if (answerWithinMs > 0 && !settled) {
           timer = setTimeout(() => {
             const text = `No answer from ${droneId} within ${Math.round(answerWithinMs / 1000)} s`;
             const progress: Progress = { level: "error", text, done: true };
             report(progress);
-            resolve(progress);
+            finish(progress);
           }, answerWithinMs) as unknown as number;
         }
       },

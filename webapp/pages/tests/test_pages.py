@@ -156,3 +156,9 @@ def test_without_a_tile_folder_no_tile_is_served(client: Client, settings: Any) 
     settings.FLEETDECK_TILES_DIR = None
     client.force_login(_user("vera", Role.VIEWER))
     assert client.get("/tiles/1/0/0.png").status_code == 404
+
+
+def test_the_api_docs_page_loads_swagger_ui_from_this_server(client: Client) -> None:
+    html = client.get("/api/docs").content.decode()
+    assert "/static/drf_spectacular_sidecar/swagger-ui-dist/swagger-ui-bundle.js" in html
+    assert "cdn" not in html.lower()
