@@ -23,7 +23,6 @@ measuring how late a 1 ms sleep wakes up, so a busy host shows as such.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import subprocess
@@ -44,6 +43,8 @@ from common import (
     free_port,
     migrate,
     percentile,
+    print_results,
+    ros_bench_session,
     start_bridge,
     start_daphne,
     wake_up_lateness,
@@ -229,30 +230,13 @@ def main() -> None:
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args()
 
-    from agent.ros_env import apply_defaults
-    from tests.isolation import claim_ros_domain
-    from webapp.redis_server import ensure_redis
-
-    apply_defaults()
-    claim = claim_ros_domain()
-    os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    redis_url = ensure_redis()
-    try:
-        with tempfile.TemporaryDirectory(prefix="bench-frontend-") as tmp:
-            print(f"ROS_DOMAIN_ID={claim.domain_id}, {os.cpu_count()} CPUs, load average "
-                  f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)  # fmt: skip
-            results = []
-            for n in (int(x) for x in args.drones.split(",")):
-                row = run_one(n, args, redis_url, Path(tmp))
-                results.append(row)
-                print(summary(row), flush=True)
-            text = json.dumps(results, indent=1)
-            print(text)
-            if args.json:
-                args.json.write_text(text + "\n")
-    finally:
-        claim.release()
+    with ros_bench_session() as redis_url, tempfile.TemporaryDirectory(prefix="bench-frontend-") as tmp:
+        results = []
+        for n in (int(x) for x in args.drones.split(",")):
+            row = run_one(n, args, redis_url, Path(tmp))
+            results.append(row)
+            print(summary(row), flush=True)
+        print_results(results, args.json)
 
 
 if __name__ == "__main__":

@@ -54,7 +54,9 @@ from common import (
     free_port,
     migrate,
     percentile,
+    print_results,
     redis_server_pid,
+    ros_bench_session,
     start_bridge,
     start_daphne,
     start_gunicorn,
@@ -483,35 +485,18 @@ def main() -> None:
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args()
 
-    from agent.ros_env import apply_defaults
-    from tests.isolation import claim_ros_domain
-    from webapp.redis_server import ensure_redis
-
-    apply_defaults()
-    claim = claim_ros_domain()
-    os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    redis_url = ensure_redis()
-    try:
-        with tempfile.TemporaryDirectory(prefix="bench-ground-") as tmp:
-            work = Path(tmp)
-            database_url = f"sqlite:///{work / 'db.sqlite3'}"
-            db_env = {**os.environ, "DATABASE_URL": database_url, "REDIS_URL": redis_url}
-            migrate(db_env)
-            token = create_user(db_env, "bench", "operator")
-            print(f"ROS_DOMAIN_ID={claim.domain_id}, Redis {redis_url}, {os.cpu_count()} CPUs, "
-                  f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)  # fmt: skip
-            results = []
-            for n in (int(x) for x in args.drones.split(",")):
-                row = run_one(n, Setup(args, redis_url, database_url, token, work))
-                results.append(row)
-                print(_line(row), flush=True)
-            text = json.dumps(results, indent=1)
-            print(text)
-            if args.json:
-                args.json.write_text(text + "\n")
-    finally:
-        claim.release()
+    with ros_bench_session() as redis_url, tempfile.TemporaryDirectory(prefix="bench-ground-") as tmp:
+        work = Path(tmp)
+        database_url = f"sqlite:///{work / 'db.sqlite3'}"
+        db_env = {**os.environ, "DATABASE_URL": database_url, "REDIS_URL": redis_url}
+        migrate(db_env)
+        token = create_user(db_env, "bench", "operator")
+        results = []
+        for n in (int(x) for x in args.drones.split(",")):
+            row = run_one(n, Setup(args, redis_url, database_url, token, work))
+            results.append(row)
+            print(_line(row), flush=True)
+        print_results(results, args.json)
 
 
 if __name__ == "__main__":

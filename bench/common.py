@@ -7,6 +7,9 @@ ROS 2 topics), so a benchmark never touches the developer's database or another 
 
 from __future__ import annotations
 
+import contextlib
+import json
+import os
 import re
 import subprocess
 import sys
@@ -16,7 +19,7 @@ import urllib.parse
 import urllib.request
 import uuid
 from array import array
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import IO, Any
 
@@ -38,7 +41,9 @@ __all__ = [
     "free_port",
     "migrate",
     "percentile",
+    "print_results",
     "redis_server_pid",
+    "ros_bench_session",
     "start_bridge",
     "start_daphne",
     "start_gunicorn",
@@ -70,6 +75,35 @@ def wake_up_lateness(seconds: float = 2.0, sleep_s: float = 0.001) -> dict[str, 
     return {f"p{q * 100:g}": round(percentile(late, q), 2) for q in (0.5, 0.99, 0.999)} | {
         "max": round(max(late), 2)
     }
+
+
+@contextlib.contextmanager
+def ros_bench_session() -> Iterator[str]:
+    """A benchmark's ROS 2 domain of its own, discovery kept on this host, and a Redis (``REDIS_URL``
+    or a private one); yields the Redis URL and prints the machine's state once."""
+    from agent.ros_env import apply_defaults
+    from tests.isolation import claim_ros_domain
+    from webapp.redis_server import ensure_redis
+
+    apply_defaults()
+    claim = claim_ros_domain()
+    os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    try:
+        redis_url = ensure_redis()
+        print(f"ROS_DOMAIN_ID={claim.domain_id}, Redis {redis_url}, {os.cpu_count()} CPUs, "
+              f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)  # fmt: skip
+        yield redis_url
+    finally:
+        claim.release()
+
+
+def print_results(results: list[dict[str, Any]], path: Path | None) -> None:
+    """The rows as JSON on stdout, and in ``path`` when given."""
+    text = json.dumps(results, indent=1)
+    print(text)
+    if path is not None:
+        path.write_text(text + "\n")
 
 
 def bridge_env(base_env: Mapping[str, str], redis_url: str, database_url: str) -> dict[str, str]:

@@ -104,14 +104,16 @@ def open_page(stack: Stack, browser: Browser) -> Iterator[Callable[[Person], Bro
     of the test, the page must have logged no console error."""
     opened: list[tuple[BrowserPage, object]] = []
 
-    def open_as(person: Person, viewport: dict[str, int] = VIEWPORT) -> BrowserPage:
+    def open_as(person: Person | None, viewport: dict[str, int] = VIEWPORT) -> BrowserPage:
+        """Logged in as ``person``; None: a visitor, on a blank page."""
         context = browser.new_context(viewport=viewport)
         page = context.new_page()
         # The machine is shared: generous deadlines (every wait ends as soon as its condition holds).
         page.set_default_timeout(60_000)
         watched = BrowserPage(page, ConsoleWatch(page))
         opened.append((watched, context))
-        log_in(page, stack.base_url, person.name, person.password)
+        if person is not None:
+            log_in(page, stack.base_url, person.name, person.password)
         return watched
 
     yield open_as

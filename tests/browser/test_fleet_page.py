@@ -102,10 +102,7 @@ def on_map(page: Page, drone_id: str) -> dict[str, Any]:
 def test_a_visitor_logs_in_on_the_login_page_and_sees_the_fleet_with_user_and_role(
     stack: Stack, open_page: OpenPage
 ) -> None:
-    opened = open_page(stack.viewer)  # logs the viewer in: the login form itself is checked below
-    page = opened.page
-    context = page.context
-    context.clear_cookies()
+    page = open_page(None).page
     page.goto(f"{stack.base_url}/")
     expect(page).to_have_url(f"{stack.base_url}/login?next=/")
     expect(page.locator(".login-card h1")).to_have_text("Fleetdeck")
@@ -255,7 +252,8 @@ def test_a_viewer_sees_the_fleet_and_the_drone_but_no_command_controls(
 def test_a_refused_command_is_explained_in_words_next_to_its_control(
     stack: Stack, open_page: OpenPage
 ) -> None:
-    page = open_page(stack.operator).page
+    opened = open_page(stack.operator)
+    page = opened.page
     wait_live(page)
     wait_ready(stack.operator.api, ["drone03"])
     stack.fleet.kill_agent("drone03")
@@ -265,11 +263,13 @@ def test_a_refused_command_is_explained_in_words_next_to_its_control(
         )
         select(page, "drone03")
         expect(page.locator(".link-state")).to_contain_text("TIMED OUT")
-        page.click("[data-command='arm']")
-        expect(result(page, "quick")).to_have_text(
-            "Refused: the ground has lost contact with the drone. "
-            "Drone03 cannot take 'arm': it timed out (no message received recently)."
-        )
+        # Chromium logs every answer of 400 or more as a console error: this 409 is the one expected.
+        with opened.console.expect(r"status of 409 \(Conflict\) \(http://[^)]*/api/drones/drone03/cmd\)"):
+            page.click("[data-command='arm']")
+            expect(result(page, "quick")).to_have_text(
+                "Refused: the ground has lost contact with the drone. "
+                "Drone03 cannot take 'arm': it timed out (no message received recently)."
+            )
         screenshot(page, "refused-409")
     finally:
         stack.fleet.start_agent("drone03")
