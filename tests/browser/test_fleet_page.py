@@ -41,8 +41,14 @@ def wait_ready(api: Api, drone_ids: list[str], timeout_s: float = 120) -> None:
 
 
 def take_off(api: Api, drone_id: str, alt: float = 5) -> None:
-    assert api.status(drone_id, command("arm"), "end")["state"] == "success"
-    finish = api.status(drone_id, command("takeoff", alt=alt), "end", 60)
+    """Arm, then take off through the API. The autopilot disarms a drone left armed on the ground
+    after a few (simulated) seconds; on a loaded machine that can fall between the two commands,
+    and the take-off then fails with "disarmed": arm again, as an operator would."""
+    for _ in range(3):
+        assert api.status(drone_id, command("arm"), "end")["state"] == "success"
+        finish = api.status(drone_id, command("takeoff", alt=alt), "end", 60)
+        if finish["state"] != "failure" or finish.get("reason") != "disarmed":
+            break
     assert finish["state"] == "finish", finish
 
 
