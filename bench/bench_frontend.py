@@ -131,6 +131,21 @@ def wait_drones(client: redis.Redis, n: int, timeout_s: float = 60) -> None:
         time.sleep(0.2)
 
 
+FIRST_DRAWN = "window.fleetdeck.layer.stats.firstDroneDrawnAt"
+#: What the page knows, for the message of a wait that timed out.
+STATE_JS = """() => { const fd = window.fleetdeck; if (!fd) return "no page handle";
+  return {drones: fd.store.drones.size, link: fd.linkStatus(), stats: fd.layer.stats}; }"""
+
+
+def wait_page(page: Any, condition: str, timeout_s: float = 120) -> None:
+    """Until ``condition`` holds in the page (polled every 100 ms, not per animation frame: a busy
+    page delivers few frames), or a RuntimeError with what the page knows."""
+    try:
+        page.wait_for_function(condition, polling=100, timeout=timeout_s * 1000)
+    except Exception as exc:
+        raise RuntimeError(f"the page never met {condition}: {page.evaluate(STATE_JS)}") from exc
+
+
 def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dict[str, Any]:
     database_url = f"sqlite:///{work / f'db-{n}.sqlite3'}"
     env = bridge_env({**os.environ, **PAGE_ENV, "FLEETDECK_MAX_DRONES": str(n + 10)}, redis_url, database_url)
@@ -144,10 +159,25 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
     web = start_daphne(env, port, work / f"daphne-{n}.log")
     publish_s = args.warm_up + args.loads * 6 + args.seconds + 10
     gen = subprocess.Popen(
-        [sys.executable, "bench/load_telemetry.py", "-n", str(n), "--seconds", str(publish_s),
-         "--prefix", PREFIX, "--topic", env["FLEETDECK_TOPIC_TELEM"], "--rate-hz", str(args.rate_hz)],
-        cwd=ROOT, env=env, stdout=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "bench/load_telemetry.py",
+            "-n",
+            str(n),
+            "--seconds",
+            str(publish_s),
+            "--prefix",
+            PREFIX,
+            "--topic",
+            env["FLEETDECK_TOPIC_TELEM"],
+            "--rate-hz",
+            str(args.rate_hz),
+        ],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=(work / f"load-{n}.log").open("w"),
+    )  # fmt: skip  (stopped when the page is measured: its end is in the log, not on the terminal)
     base = f"http://127.0.0.1:{port}"
     try:
         wait_drones(client, n)
@@ -162,16 +192,9 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
             first_drawn = []
             for _ in range(args.loads):
                 page.goto(f"{base}/")
-                page.wait_for_function(
-                    "() => window.fleetdeck && window.fleetdeck.layer.stats.firstDroneDrawnAt !== null",
-                    timeout=30_000,
-                )
-                first_drawn.append(page.evaluate("() => window.fleetdeck.layer.stats.firstDroneDrawnAt"))
-            page.wait_for_function(
-                f"() => window.fleetdeck.store.drones.size >= {n}"
-                " && window.fleetdeck.linkStatus().state === 'live'",
-                timeout=30_000,
-            )
+                wait_page(page, f"() => window.fleetdeck && {FIRST_DRAWN} !== null")
+                first_drawn.append(page.evaluate(f"() => {FIRST_DRAWN}"))
+            wait_page(page, f"() => window.fleetdeck.store.drones.size >= {n}")
             page.evaluate(f"() => window.fleetdeck.select('{PREFIX}0000')")
             page.evaluate(COUNT_SAMPLES_JS)
             page.wait_for_timeout(2000)  # the panel's first sensor poll and chart
