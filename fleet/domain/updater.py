@@ -352,7 +352,7 @@ class StatusUpdater:
                 text.describe_command(cmd, params),
                 reason,
                 terminal,
-                params,
+                dict(params),
             )
         )
         self._log(events, drone, now, level, line)
