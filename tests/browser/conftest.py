@@ -38,6 +38,10 @@ WEB_ENV = {
     "FLEETDECK_CMD_WAIT_MAX_S": "120",
 }
 VIEWPORT = {"width": 1366, "height": 768}
+#: Simulated time runs twice as fast as wall time. Not faster: the autopilot disarms a drone left
+#: armed on the ground after 10 simulated seconds, and on a loaded machine the take-off that
+#: follows an arm can take seconds to arrive.
+SPEEDUP = 2.0
 
 
 @dataclass
@@ -88,7 +92,7 @@ def stack(redis_url: str, tmp_path_factory: pytest.TempPathFactory) -> Iterator[
             password = secrets.token_urlsafe(12)
             token = ground.user(f"browser-{role}", role, password)
             people[role] = Person(f"browser-{role}", password, ground.api(token))
-        fleet = GroundFleet(ground, tmp_path_factory.mktemp("fleet"), DRONES)
+        fleet = GroundFleet(ground, tmp_path_factory.mktemp("fleet"), DRONES, speedup=SPEEDUP)
         yield Stack(ground, fleet, people["operator"], people["viewer"])
     finally:
         if fleet is not None:

@@ -36,6 +36,8 @@ const DEFAULT_TAKEOFF_M = 5;
 const DEFAULT_GOTO_M = 10;
 /** How long take-off waits for the arm it sends first. */
 const ARM_ANSWER_MS = 15_000;
+/** How long take-off waits for its end before it stops following it (the climb). */
+const TAKEOFF_ANSWER_MS = 180_000;
 
 interface NumberField {
   input: HTMLInputElement;
@@ -283,11 +285,18 @@ export class CommandPanel {
       confirmLabel: "Take off",
     });
     if (!ok) return;
-    if (disarmed) {
-      const armed = await this.send("arm", {}, "takeoff", {}, { prefix: "Arming: ", answerWithinMs: ARM_ANSWER_MS });
-      if (armed.level !== "ok") return;
+    // One more try when the autopilot disarmed the drone between the arm and the take-off (a
+    // slow link): the operator asked for a take-off, not for an arm.
+    let arm = disarmed;
+    for (let attempt = 0; attempt < 2; attempt += 1) {
+      if (arm) {
+        const armed = await this.send("arm", {}, "takeoff", {}, { prefix: "Arming: ", answerWithinMs: ARM_ANSWER_MS });
+        if (armed.level !== "ok") return;
+      }
+      const outcome = await this.send("takeoff", { alt }, "takeoff", { alt: "altitude" }, { answerWithinMs: TAKEOFF_ANSWER_MS });
+      if (outcome.text !== "Failed: disarmed") return;
+      arm = true;
     }
-    await this.send("takeoff", { alt }, "takeoff", { alt: "altitude" });
   }
 
   private async goto(): Promise<void> {
