@@ -33,11 +33,19 @@ from agent.sim.server import Simulator
 mavutil.set_dialect("ardupilotmega")
 M = mavutil.mavlink
 NAN = math.nan
+#: Boot readiness delay of the benchmarked vehicles (sim seconds); the scripted flight arms at 3.5 s.
+READY_S = 3.0
 
 
 # --- 1. capacity ---------------------------------------------------------------------------------
 def _capacity_child(n: int, sink_port: int, conn) -> None:
-    cfg = replace(SimConfig(), vehicles=default_fleet(n), udp_base=sink_port, tcp_base=0, speedup=1.0)
+    cfg = replace(
+        SimConfig(),
+        vehicles=default_fleet(n, ready_after_s=READY_S),
+        udp_base=sink_port,
+        tcp_base=0,
+        speedup=1.0,
+    )
     sim = Simulator(cfg)
     sim.open()
     for i, sv in enumerate(sim.vehicles):  # all flying: the expensive case
@@ -82,7 +90,13 @@ def scripted_flight(speedup: float) -> list[tuple[float, float, float, float]]:
     """Returns (sim s, north m, east m, alt) samples from GLOBAL_POSITION_INT."""
     client = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=255)
     port = client.port.getsockname()[1]
-    cfg = replace(SimConfig(), vehicles=default_fleet(1), udp_base=port, tcp_base=0, speedup=speedup)
+    cfg = replace(
+        SimConfig(),
+        vehicles=default_fleet(1, ready_after_s=READY_S),
+        udp_base=port,
+        tcp_base=0,
+        speedup=speedup,
+    )
     sim = Simulator(cfg)
     sim.start()
     lat0, lon0 = cfg.vehicles[0].lat, cfg.vehicles[0].lon

@@ -27,9 +27,14 @@ from agent.launch.plan import (
 )
 from agent.launch.supervisor import Child, Supervisor
 from agent.ros_env import apply_defaults
+from agent.sim.config import MAX_READY_AFTER_S
 
 #: Shutdown order: sensors and agents before the simulator they are connected to.
 STAGE_SIMULATOR, STAGE_AGENT, STAGE_SENSOR = 0, 1, 2
+#: Sim seconds a launched vehicle takes to get a position estimate and accept an arm, unless its
+#: fleet entry sets ``ready_after_s``: seconds, where the firmware (and the simulator's default)
+#: takes 35-40, so a demo fleet is ready at once.
+DEFAULT_READY_AFTER_S = 3.0
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -48,6 +53,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--tcp-base", type=int, default=DEFAULT_TCP_BASE, help="ArduPilot TCP port of vehicle 0"
     )
     parser.add_argument("--control-port", type=int, help="simulator fault-injection port (JSON lines)")
+    parser.add_argument(
+        "--ready-after",
+        type=float,
+        default=DEFAULT_READY_AFTER_S,
+        metavar="S",
+        help=f"sim seconds before a vehicle can arm, unless its fleet entry says (default "
+        f"{DEFAULT_READY_AFTER_S:g}; the firmware takes 35-40)",
+    )
     parser.add_argument("--workdir", type=Path, help="where to write the generated configs (default: temp)")
     parser.add_argument("--grace", type=float, default=10.0, help="seconds a child gets to stop (default 10)")
     args = parser.parse_args(argv)
@@ -55,6 +68,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error(f"-n: must be at least 1, not {args.n}")
     if not 0 < args.speedup <= 1000:
         parser.error(f"--speedup: must be in (0, 1000], not {args.speedup:g}")
+    if not 0 <= args.ready_after <= MAX_READY_AFTER_S:
+        parser.error(f"--ready-after: must be in [0, {MAX_READY_AFTER_S:g}] s, not {args.ready_after:g}")
     return args
 
 
@@ -99,6 +114,7 @@ def run(args: argparse.Namespace, plan: FleetPlan, workdir: Path) -> int:
     python = sys.executable
     sim_argv = [python, "-m", "agent.sim", "-c", str(configs.simulator), "--speedup", f"{args.speedup:g}"]
     sim_argv += ["--udp-base", str(plan.udp_base), "--tcp-base", str(plan.tcp_base)]
+    sim_argv += ["--ready-after", f"{args.ready_after:g}"]
     if args.seed is not None:
         sim_argv += ["--seed", str(args.seed)]
     if args.control_port is not None:

@@ -10,7 +10,14 @@ import signal
 import sys
 from dataclasses import replace
 
-from agent.sim.config import AUTOPILOTS, ConfigError, SimConfig, default_fleet, load_fleet
+from agent.sim.config import (
+    AUTOPILOTS,
+    ConfigError,
+    SimConfig,
+    default_fleet,
+    load_fleet,
+    parse_ready_after,
+)
 from agent.sim.server import Simulator
 
 
@@ -34,6 +41,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--control-port", type=int, default=0, help="JSON-lines control socket port; 0: any")
     p.add_argument("--bind", default="127.0.0.1", help="address the TCP, UDP and control sockets bind")
     p.add_argument("--step", type=float, default=0.02, help="physics step in sim seconds (default 0.02)")
+    p.add_argument(
+        "--ready-after",
+        type=float,
+        metavar="S",
+        help="sim seconds after boot before a position estimate and arming, for vehicles whose "
+        "fleet entry sets no ready_after_s (default: as the firmware, PX4 35, ArduPilot 40)",
+    )
     return p
 
 
@@ -55,6 +69,11 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
         if not 1 <= n <= 1000:
             raise ConfigError(f"-n: must be in [1, 1000], got {n}")
         vehicles = default_fleet(n, args.autopilot, args.lat, args.lon, args.alt)
+    if args.ready_after is not None:
+        ready = parse_ready_after(args.ready_after, "--ready-after")
+        vehicles = tuple(
+            v if v.ready_after_s is not None else replace(v, ready_after_s=ready) for v in vehicles
+        )
     n = len(vehicles)
     if not 1 <= args.udp_base <= 65535 - n:
         raise ConfigError(f"--udp-base: must leave room for {n} ports below 65536, got {args.udp_base}")

@@ -32,6 +32,8 @@ DEFAULT_LON = -8.660815
 DEFAULT_ALT = 8.2
 #: Spacing of the default spawn grid (10 vehicles a row).
 SPAWN_SPACING_M = 3.0
+#: Longest boot readiness delay a vehicle may be given (sim seconds).
+MAX_READY_AFTER_S = 600.0
 
 
 class ConfigError(ValueError):
@@ -83,6 +85,9 @@ class VehicleConfig:
     wind_direction_deg: float = 0.0
     #: Overrides of the personality's parameters (e.g. ``MIS_TAKEOFF_ALT``).
     params: dict[str, float] = field(default_factory=dict)
+    #: Sim seconds after boot before the estimator has a position and arming can pass; None is
+    #: the personality's firmware-like default (PX4 35 s, ArduPilot 40 s).
+    ready_after_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -204,7 +209,17 @@ def parse_fault(raw: Any, key: str, need_at: bool) -> FaultSpec:
 
 
 def parse_vehicle(raw: Any, key: str, index: int, default_autopilot: str) -> VehicleConfig:
-    allowed = {"showGUI", "coords", "autopilot", "battery", "faults", "wind", "params", "sysid"}
+    allowed = {
+        "showGUI",
+        "coords",
+        "autopilot",
+        "battery",
+        "faults",
+        "wind",
+        "params",
+        "sysid",
+        "ready_after_s",
+    }
     data = _mapping(raw, key, allowed)
     lat, lon, alt = default_spawn(index)
     if "coords" in data:
@@ -226,6 +241,9 @@ def parse_vehicle(raw: Any, key: str, index: int, default_autopilot: str) -> Veh
     sysid = data.get("sysid")
     if sysid is not None:
         sysid = _int(sysid, f"{key}.sysid", 1, 254)
+    ready_after_s = data.get("ready_after_s")
+    if ready_after_s is not None:
+        ready_after_s = parse_ready_after(ready_after_s, f"{key}.ready_after_s")
     return VehicleConfig(
         autopilot=autopilot,
         lat=lat,
@@ -237,7 +255,13 @@ def parse_vehicle(raw: Any, key: str, index: int, default_autopilot: str) -> Veh
         wind_speed_mps=_number(wind.get("speed_mps", 0.0), f"{key}.wind.speed_mps", 0.0, 50.0),
         wind_direction_deg=_number(wind.get("direction_deg", 0.0), f"{key}.wind.direction_deg", -360, 360),
         params={k: float(v) for k, v in params.items()},
+        ready_after_s=ready_after_s,
     )
+
+
+def parse_ready_after(value: Any, key: str) -> float:
+    """A boot readiness delay in sim seconds, 0..600."""
+    return _number(value, key, 0.0, MAX_READY_AFTER_S)
 
 
 def default_spawn(index: int, lat: float = DEFAULT_LAT, lon: float = DEFAULT_LON, alt: float = DEFAULT_ALT):
@@ -275,8 +299,11 @@ def default_fleet(
     lat: float | None = None,
     lon: float | None = None,
     alt: float | None = None,
+    *,
+    ready_after_s: float | None = None,
 ) -> tuple[VehicleConfig, ...]:
-    """``n`` vehicles on the default grid, optionally around another origin."""
+    """``n`` vehicles on the default grid, optionally around another origin and with another boot
+    readiness delay (``None``: the personality's)."""
     origin = (
         lat if lat is not None else DEFAULT_LAT,
         lon if lon is not None else DEFAULT_LON,
@@ -285,5 +312,7 @@ def default_fleet(
     out = []
     for i in range(n):
         vlat, vlon, valt = default_spawn(i, *origin)
-        out.append(VehicleConfig(autopilot=autopilot, lat=vlat, lon=vlon, alt=valt))
+        out.append(
+            VehicleConfig(autopilot=autopilot, lat=vlat, lon=vlon, alt=valt, ready_after_s=ready_after_s)
+        )
     return tuple(out)

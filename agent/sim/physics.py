@@ -20,6 +20,11 @@ YAW_ANGLE = 0
 YAW_RATE = 1
 #: Face the direction of travel when moving, else keep the current yaw.
 YAW_TRAVEL = 2
+#: Rotate by ``t_yaw_left`` radians (signed, any size) in that direction, then hold the heading.
+YAW_TURN = 3
+
+#: Speed a braked vehicle may still use to correct its hold point afterwards (wind drift).
+BRAKE_MIN_HOLD_SPEED = 2.0
 
 KP_XY = 1.0
 KP_Z = 1.0
@@ -43,6 +48,7 @@ class Kinematics:
         "d",
         "distance_m",
         "e",
+        "h_accel",
         "h_mode",
         "h_speed",
         "max_down",
@@ -57,6 +63,7 @@ class Kinematics:
         "t_ve",
         "t_vn",
         "t_yaw",
+        "t_yaw_left",
         "t_yaw_rate",
         "v_down_limit",
         "v_mode",
@@ -72,6 +79,7 @@ class Kinematics:
         "yaw_mode",
         "yaw_rate",
         "yaw_rate_max",
+        "yaw_turned",
     )
 
     def __init__(
@@ -99,17 +107,26 @@ class Kinematics:
         self.wind_est_n = self.wind_est_e = 0.0
         self.on_ground = True
         self.distance_m = 0.0
+        #: Yaw rotated since start, radians, clockwise positive (not wrapped): turns for tests.
+        self.yaw_turned = 0.0
+        self.t_yaw_left = 0.0
         self.hold_here()
 
     # --- demands ------------------------------------------------------------------------------
-    def hold_here(self) -> None:
-        """Stop and hold the current position, altitude and yaw."""
+    def hold_here(self, brake_accel: float | None = None, brake_delay_s: float = 0.0) -> None:
+        """Stop and hold the current position, altitude and yaw.
+
+        The hold point is where braking ends, not where the command arrived (snapping back to it
+        would overshoot and fly back): ``v²/2a`` ahead at the horizontal acceleration limit, or at
+        ``brake_accel`` when a firmware brakes harder, plus ``brake_delay_s`` of travel while a
+        jerk-limited controller ramps its deceleration up. An explicit brake never speeds up
+        towards its point."""
         self.h_mode = H_POSITION
-        # Brake to the stopping point instead of snapping back to where the command arrived.
+        self.h_accel = brake_accel or self.accel_xy
         gs = math.hypot(self.vn, self.ve)
-        lead = gs / (2.0 * self.accel_xy) if self.accel_xy > 0 else 0.0
+        lead = gs / (2.0 * self.h_accel) + brake_delay_s if self.h_accel > 0 else 0.0
         self.t_n, self.t_e = self.n + self.vn * lead, self.e + self.ve * lead
-        self.h_speed = self.max_speed
+        self.h_speed = max(gs, BRAKE_MIN_HOLD_SPEED) if brake_accel else self.max_speed
         self.v_mode = V_POSITION
         self.t_d = self.d
         self.v_up_limit, self.v_down_limit = self.max_up, self.max_down
@@ -144,7 +161,7 @@ class Kinematics:
             ee = self.t_e - self.e
             dist = math.sqrt(en * en + ee * ee)
             if dist > 1e-4:
-                v = min(self.h_speed, KP_XY * dist, math.sqrt(2.0 * self.accel_xy * dist))
+                v = min(self.h_speed, KP_XY * dist, math.sqrt(2.0 * self.h_accel * dist))
                 dvn, dve = en / dist * v, ee / dist * v
             else:
                 dvn = dve = 0.0
@@ -159,7 +176,7 @@ class Kinematics:
         cn = dvn - self.wind_est_n - self.air_n
         ce = dve - self.wind_est_e - self.air_e
         dv = math.sqrt(cn * cn + ce * ce)
-        max_dv = self.accel_xy * dt
+        max_dv = self.h_accel * dt
         if dv > max_dv:
             cn, ce = cn / dv * max_dv, ce / dv * max_dv
         self.air_n += cn
@@ -187,6 +204,13 @@ class Kinematics:
         # Yaw.
         if self.yaw_mode == YAW_RATE:
             rate = self.t_yaw_rate
+        elif self.yaw_mode == YAW_TURN:
+            left = self.t_yaw_left
+            rate = math.copysign(min(KP_YAW * abs(left), self.yaw_rate_max), left)
+            if abs(rate * dt) >= abs(left):
+                rate = left / dt
+                self.yaw_mode, self.t_yaw = YAW_ANGLE, (self.yaw + left) % TWO_PI
+            self.t_yaw_left = left - rate * dt
         else:
             target = self.t_yaw
             if self.yaw_mode == YAW_TRAVEL and dvn * dvn + dve * dve > 1.0:
@@ -196,6 +220,7 @@ class Kinematics:
         rate = max(-self.yaw_rate_max, min(self.yaw_rate_max, rate))
         self.yaw_rate = rate
         self.yaw = (self.yaw + rate * dt) % TWO_PI
+        self.yaw_turned += rate * dt
 
         sn, se, sd = self.vn * dt, self.ve * dt, self.vd * dt
         self.n += sn

@@ -8,6 +8,7 @@ same path whatever the speed-up (the basis of the determinism and speed-up tests
 
 from __future__ import annotations
 
+import math
 import selectors
 import threading
 import time
@@ -96,10 +97,12 @@ class SimVehicle:
             "battery": v.battery.fraction,
             "voltage_v": v.battery.voltage_v,
             "heading": v.heading_deg(),
+            "yaw_turned_deg": math.degrees(k.yaw_turned),
             "speed": k.speed(),
             "ground_speed": k.ground_speed(),
             "velocity_ned": [k.vn, k.ve, k.vd],
             "home": {"lat": hlat, "lon": hlon, "alt_amsl": v.home_alt},
+            "origin": {"lat": v.frame.lat0, "lon": v.frame.lon0, "alt_amsl": v.frame.alt0},
             "gps_fix": 3 if v.gps_ok else 1,
             "satellites": v.satellites if v.gps_ok else 0,
             "link_up": v.link_up,

@@ -50,7 +50,7 @@ def send_sys_status(v: Vehicle) -> None:
     for name in v.failed_checks():
         health &= ~CHECK_BITS[name]
     present = SENSORS_PRESENT | PREARM_BIT
-    if v.personality.prearm_failure() is None:
+    if not v.personality.arm_refusals():
         health |= PREARM_BIT
     b = v.battery
     v.mav.sys_status_send(
@@ -92,10 +92,13 @@ def send_gps_raw_int(v: Vehicle) -> None:
 
 
 def send_global_position_int(v: Vehicle) -> None:
-    if not v.gps_ok:
-        return  # no global position estimate without GPS
-    lat, lon = v.position()
     k = v.kin
+    if not v.personality.has_position():
+        # No estimate yet (booting) or no GPS: PX4 sends nothing, ArduPilot zeros.
+        if v.personality.ZERO_POSITION_WITHOUT_ESTIMATE:
+            v.mav.global_position_int_send(v.time_boot_ms, 0, 0, 0, 0, 0, 0, 0, int(v.heading_deg() * 100))
+        return
+    lat, lon = v.position()
     v.mav.global_position_int_send(
         v.time_boot_ms, _e7(lat), _e7(lon), int(v.alt_amsl * 1000), int(v.relative_alt * 1000),
         int(k.vn * 100), int(k.ve * 100), int(k.vd * 100), int(v.heading_deg() * 100) % 36000,
@@ -103,6 +106,8 @@ def send_global_position_int(v: Vehicle) -> None:
 
 
 def send_local_position_ned(v: Vehicle) -> None:
+    if not v.personality.ready():
+        return  # no local position before the estimator converged
     k = v.kin
     v.mav.local_position_ned_send(v.time_boot_ms, k.n, k.e, k.d, k.vn, k.ve, k.vd)
 
@@ -125,6 +130,8 @@ def send_vfr_hud(v: Vehicle) -> None:
 
 
 def send_home_position(v: Vehicle) -> None:
+    if not v.personality.origin_set:
+        return  # home is set at the first position estimate
     lat, lon = v.home_position()
     v.mav.home_position_send(
         _e7(lat), _e7(lon), int(v.home_alt * 1000), v.home_n, v.home_e, v.frame.alt0 - v.home_alt,
@@ -138,7 +145,7 @@ def send_extended_sys_state(v: Vehicle) -> None:
 
 def send_ekf_status_report(v: Vehicle) -> None:
     flags = M.EKF_ATTITUDE | M.EKF_VELOCITY_VERT | M.EKF_POS_VERT_ABS
-    if v.gps_ok and "ekf" not in v.failed_checks() and v.personality.initialised():
+    if v.personality.has_position() and "ekf" not in v.failed_checks():
         flags |= (
             M.EKF_VELOCITY_HORIZ
             | M.EKF_POS_HORIZ_REL
@@ -147,6 +154,14 @@ def send_ekf_status_report(v: Vehicle) -> None:
             | M.EKF_PRED_POS_HORIZ_ABS
         )
     v.mav.ekf_status_report_send(flags, 0.05, 0.05, 0.05, 0.05, 0.0)
+
+
+def send_gps_global_origin(v: Vehicle) -> None:
+    """The estimator's origin, which LOCAL_POSITION_NED is measured from (not home)."""
+    if not v.personality.origin_set:
+        return
+    f = v.frame
+    v.mav.gps_global_origin_send(_e7(f.lat0), _e7(f.lon0), int(f.alt0 * 1000), int(v.now * 1e6))
 
 
 def send_position_target_global_int(v: Vehicle) -> None:
@@ -170,5 +185,6 @@ SENDERS: dict[int, Callable[[Vehicle], None]] = {
     M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: send_extended_sys_state,
     M.MAVLINK_MSG_ID_EKF_STATUS_REPORT: send_ekf_status_report,
     M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: send_position_target_global_int,
+    M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: send_gps_global_origin,
     M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: send_autopilot_version,
 }

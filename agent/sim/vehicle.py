@@ -25,6 +25,7 @@ from agent.sim.physics import (
     YAW_ANGLE,
     YAW_RATE,
     YAW_TRAVEL,
+    YAW_TURN,
     Kinematics,
 )
 
@@ -186,9 +187,10 @@ class Vehicle:
         k.t_d = self._target_d(alt_amsl)
         k.v_up_limit = self.takeoff_speed
 
-    def start_hold(self) -> None:
+    def start_hold(self, brake_accel: float | None = None, brake_delay_s: float = 0.0) -> None:
+        """Stop where braking ends and hold (see :meth:`Kinematics.hold_here`), keeping the heading."""
         self.task = TASK_HOLD
-        self.kin.hold_here()
+        self.kin.hold_here(brake_accel, brake_delay_s)
 
     def start_goto(
         self, lat: float, lon: float, alt_amsl: float, speed: float | None, yaw: float | None
@@ -200,6 +202,7 @@ class Vehicle:
         k = self.kin
         self.task = TASK_GOTO
         k.h_mode, k.v_mode = H_POSITION, V_POSITION
+        k.h_accel = k.accel_xy
         k.t_n, k.t_e = n, e
         k.t_d = self._target_d(alt_amsl)
         k.h_speed = min(speed if speed and speed > 0 else self.cruise_speed, k.max_speed)
@@ -210,13 +213,20 @@ class Vehicle:
             k.yaw_mode, k.t_yaw = YAW_ANGLE, yaw
 
     def set_yaw(self, yaw: float) -> None:
+        """Turn to an absolute heading (radians) the shortest way, as both firmwares do."""
         self.kin.yaw_mode = YAW_ANGLE
         self.kin.t_yaw = yaw % (2 * math.pi)
+
+    def turn_by(self, offset: float) -> None:
+        """Rotate by ``offset`` radians in its direction (clockwise positive), whatever its size."""
+        self.kin.yaw_mode = YAW_TURN
+        self.kin.t_yaw_left = offset
 
     def start_land(self) -> None:
         k = self.kin
         self.task = TASK_LAND
         k.h_mode, k.v_mode = H_POSITION, V_VELOCITY
+        k.h_accel = k.accel_xy
         k.t_n, k.t_e = k.n, k.e
         k.yaw_mode, k.t_yaw = YAW_ANGLE, k.yaw
 
@@ -234,6 +244,7 @@ class Vehicle:
         k = self.kin
         self.task = TASK_VELOCITY
         k.h_mode, k.v_mode = H_VELOCITY, V_VELOCITY
+        k.h_accel = k.accel_xy
         k.t_vn, k.t_ve, k.t_vd = vn, ve, vd
         k.v_up_limit, k.v_down_limit = k.max_up, k.max_down
         if yaw_rate is not None:
@@ -304,9 +315,14 @@ class Vehicle:
             k.yaw_mode, k.t_yaw = YAW_ANGLE, k.yaw
 
     def reset_after_reboot(self) -> None:
-        """A flight controller reboot: on the ground where it was, disarmed, a new boot time."""
+        """A flight controller reboot: on the ground where it was, disarmed, a new boot time, and
+        a new estimator origin and home where it stands (the local frame is measured from there)."""
         k = self.kin
-        k.d = 0.0
+        lat, lon = self.position()
+        self.frame = LocalFrame(lat, lon, self.frame.alt0)
+        k.n = k.e = k.d = 0.0
+        self.home_n = self.home_e = 0.0
+        self.home_alt = self.frame.alt0
         k.vn = k.ve = k.vd = k.air_n = k.air_e = 0.0
         k.on_ground = True
         k.hold_here()

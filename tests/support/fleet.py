@@ -26,6 +26,9 @@ from tests.isolation import free_port
 from tests.ros_probe import RosProbe, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
+#: Boot readiness delay of simulated vehicles in tests (sim seconds): the firmware takes 35-40 s,
+#: which would only slow the suite; tests of the delay itself pass their own.
+TEST_READY_AFTER_S = 3.0
 Message = dict[str, Any]
 COMMANDS, STATUS, TELEMETRY, SENSORS, HEARTBEAT = "/cmd", "/status", "/telem", "/sensors", "/ground_heartbeat"
 _command_ids = itertools.count(1)
@@ -72,13 +75,19 @@ class Simulator(ManagedProcess):
     """``python -m agent.sim`` with every vehicle on its own free ports and a control socket."""
 
     def __init__(
-        self, autopilots: list[str], speedup: float = 4.0, seed: int = 1, config: Path | None = None
+        self,
+        autopilots: list[str],
+        speedup: float = 4.0,
+        seed: int = 1,
+        config: Path | None = None,
+        ready_after_s: float = TEST_READY_AFTER_S,
     ):
         self.autopilots = autopilots
         self.ports = [(free_port("udp"), free_port("tcp")) for _ in autopilots]
         self.control_port = free_port("tcp")
         argv = [sys.executable, "-m", "agent.sim", "--speedup", str(speedup), "--seed", str(seed)]
         argv += ["--control-port", str(self.control_port), "--bind", "127.0.0.1"]
+        argv += ["--ready-after", str(ready_after_s)]
         if config is not None:
             argv += ["-c", str(config)]
         else:

@@ -30,3 +30,9 @@ def test_a_nonsense_speedup_is_refused() -> None:
     result = _launch("-n", "1", "--speedup", "-3")
     assert result.returncode == 2
     assert "--speedup: must be in (0, 1000]" in result.stderr
+
+
+def test_a_nonsense_readiness_delay_is_refused() -> None:
+    result = _launch("-n", "1", "--ready-after", "-1")
+    assert result.returncode == 2
+    assert "--ready-after: must be in [0, 600] s" in result.stderr

@@ -3,6 +3,7 @@ process helper of tests/support, at a higher speed-up since no ROS 2 sits in bet
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import time
@@ -11,17 +12,23 @@ from pathlib import Path
 
 import yaml
 
-from agent.mavlink.vehicle import VehicleState
+from agent.mavlink.base import flat_earth_ned
+from agent.mavlink.driver import FlightController
+from agent.mavlink.vehicle import GlobalPosition, VehicleState
 from tests.support.fleet import Simulator
 
 SPEEDUP = 10.0
+#: Boot readiness delay of the drivers' test vehicle (sim seconds), far below the firmware's.
+READY_AFTER_S = 3.0
 
 
 #: PX4's offboard-loss failsafe (seconds of missed setpoints, sim time) at its default, 1 s.
 PX4_OFFBOARD_LOSS_S = 1.0
 
 
-def start_simulator(autopilot: str, *, speedup: float = SPEEDUP, seed: int = 1) -> Simulator:
+def start_simulator(
+    autopilot: str, *, speedup: float = SPEEDUP, seed: int = 1, ready_after_s: float = READY_AFTER_S
+) -> Simulator:
     """The real simulator with one vehicle, on free loopback ports (both transports).
 
     The drivers stream setpoints by the wall clock (20 Hz), the simulated PX4 counts their loss in
@@ -29,7 +36,7 @@ def start_simulator(autopilot: str, *, speedup: float = SPEEDUP, seed: int = 1) 
     would be 100 ms of wall time, two setpoints, and a busy test machine pausing the test process
     that long made the vehicle fail over to Hold (CI, 2026-12-12). Scaled by the speed-up, the
     failsafe tolerates the same wall-clock gap as the real autopilot does."""
-    entry = {"autopilot": autopilot}
+    entry = {"autopilot": autopilot, "ready_after_s": ready_after_s}
     if autopilot == "px4":
         entry["params"] = {"COM_OF_LOSS_T": PX4_OFFBOARD_LOSS_S * speedup}
     with tempfile.NamedTemporaryFile("w", suffix=".yaml", prefix="sim-", delete=False) as config:
@@ -54,3 +61,33 @@ def wait_for(
             return state
         time.sleep(0.05)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}; last state {state}")
+
+
+def offset(origin: GlobalPosition, north_m: float, east_m: float, up_m: float) -> GlobalPosition:
+    lat = origin.lat_deg + math.degrees(north_m / 6_371_000.0)
+    lon = origin.lon_deg + math.degrees(east_m / (6_371_000.0 * math.cos(math.radians(origin.lat_deg))))
+    return GlobalPosition(lat, lon, origin.alt_amsl_m + up_m)
+
+
+def distance_m(a: GlobalPosition, b: GlobalPosition) -> float:
+    north, east, down = flat_earth_ned(a, b)
+    return math.sqrt(north * north + east * east + down * down)
+
+
+def heading_error(a: float, b: float) -> float:
+    return abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+def ready(fc: FlightController) -> VehicleState:
+    return wait_for(
+        fc.state,
+        lambda s: s.ready_to_arm and s.home is not None and s.position is not None,
+        30.0,
+        "ready to arm with home and position",
+    )
+
+
+def take_off(fc: FlightController, alt_m: float = 10.0) -> VehicleState:
+    fc.arm()  # straight into takeoff: both autopilots disarm on their own when left on the ground
+    fc.takeoff(alt_m)
+    return wait_for(fc.state, lambda s: s.relative_alt_m >= alt_m * 0.95, 30.0, "takeoff altitude")

@@ -2,65 +2,26 @@
 
 from __future__ import annotations
 
-import math
 import threading
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
 
 from agent.mavlink.base import flat_earth_ned
-from agent.mavlink.driver import CommandRejected, FlightController, GlobalTarget, Setpoint
-from agent.mavlink.factory import open_flight_controller
-from agent.mavlink.tests.simulator import SPEEDUP, Simulator, start_simulator, wait_for
-from agent.mavlink.vehicle import GlobalPosition, VehicleState
+from agent.mavlink.driver import CommandRejected, GlobalTarget, Setpoint
+from agent.mavlink.tests.simulator import (
+    SPEEDUP,
+    distance_m,
+    heading_error,
+    offset,
+    ready,
+    take_off,
+    wait_for,
+)
+from agent.mavlink.vehicle import GlobalPosition
 
 pytestmark = pytest.mark.timeout(120)
-
-
-def offset(origin: GlobalPosition, north_m: float, east_m: float, up_m: float) -> GlobalPosition:
-    lat = origin.lat_deg + math.degrees(north_m / 6_371_000.0)
-    lon = origin.lon_deg + math.degrees(east_m / (6_371_000.0 * math.cos(math.radians(origin.lat_deg))))
-    return GlobalPosition(lat, lon, origin.alt_amsl_m + up_m)
-
-
-def distance_m(a: GlobalPosition, b: GlobalPosition) -> float:
-    north, east, down = flat_earth_ned(a, b)
-    return math.sqrt(north * north + east * east + down * down)
-
-
-def heading_error(a: float, b: float) -> float:
-    return abs((a - b + 180.0) % 360.0 - 180.0)
-
-
-@pytest.fixture
-def flight(request: pytest.FixtureRequest) -> Iterator[tuple[Simulator, FlightController]]:
-    autopilot, transport = request.param
-    sim = start_simulator(autopilot)
-    fc = open_flight_controller(sim.url(transport))
-    try:
-        fc.start()
-        assert fc.wait_connected(15.0), f"no {autopilot} heartbeat over {transport}"
-        yield sim, fc
-    finally:
-        fc.close()
-        sim.stop()
-
-
-def ready(fc: FlightController) -> VehicleState:
-    return wait_for(
-        fc.state,
-        lambda s: s.ready_to_arm and s.home is not None and s.position is not None,
-        30.0,
-        "ready to arm with home and position",
-    )
-
-
-def take_off(fc: FlightController, alt_m: float = 10.0) -> VehicleState:
-    fc.arm()  # straight into takeoff: both autopilots disarm on their own when left on the ground
-    fc.takeoff(alt_m)
-    return wait_for(fc.state, lambda s: s.relative_alt_m >= alt_m * 0.95, 30.0, "takeoff altitude")
 
 
 BOTH_WAYS = [("px4", "udp"), ("ardupilot", "tcp")]

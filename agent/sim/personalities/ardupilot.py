@@ -1,8 +1,16 @@
-"""ArduCopter as observed on a real 4.7-dev SITL (../shared/notes/ardupilot-copter-mavlink.md).
+"""ArduCopter as observed on a real 4.7-dev SITL.
 
 Streams are off until asked for (SET_MESSAGE_INTERVAL or REQUEST_DATA_STREAM); the vehicle boots in
-STABILIZE; arming failures answer FAILED with the reason only in STATUSTEXT; NAV_TAKEOFF only when
-armed, in GUIDED and landed; SET_POSITION_TARGET_* are silently ignored outside GUIDED.
+STABILIZE; arming failures answer FAILED with the reasons only in STATUSTEXT, one per failing check,
+all in the same instant; arming is refused for ``ready_after_s`` after boot ("Arm: System not
+initialised", then "PreArm: Need Position Estimate" in modes that need a position) and
+GLOBAL_POSITION_INT carries zeros until the EKF has its origin, which it then announces with
+GPS_GLOBAL_ORIGIN and HOME_POSITION. NAV_TAKEOFF only when armed, in GUIDED and landed;
+SET_POSITION_TARGET_* are silently ignored outside GUIDED, and one without a yaw makes the vehicle
+face where it goes (stopping on a target at the current spot overshoots and turns back to it).
+BRAKE stops at once (BRAKE_MODE_DECEL_RATE) keeping the heading. CONDITION_YAW turns the shortest
+way to an absolute angle with direction 0, the given way with direction ±1, and by any offset up
+to 360° when relative.
 """
 
 from __future__ import annotations
@@ -27,6 +35,7 @@ from agent.sim.personalities.setpoints import (
     apply_attitude,
     apply_local_ned,
 )
+from agent.sim.physics import wrap_pi
 
 M = mavlink
 
@@ -37,6 +46,7 @@ MODES = {
     24: "ZIGZAG", 25: "SYSTEMID", 26: "AUTOROTATE", 27: "AUTO_RTL", 28: "TURTLE",
 }  # fmt: skip
 STABILIZE, AUTO, GUIDED, LOITER, RTL, LAND = 0, 3, 4, 5, 6, 9
+BRAKE = 17
 GUIDED_FLAG_MODES = {3, 4, 5, 6, 7, 16, 17, 19, 21, 23, 27}
 NEEDS_POSITION = {3, 5, 6, 7, 16, 17, 21, 23, 27}
 NOT_ARMABLE = {3, 6, 7, 9, 21, 27}
@@ -44,6 +54,20 @@ NOT_ARMABLE = {3, 6, 7, 9, 21, 27}
 GUIDED_TIMEOUT_S = 3.0
 #: LAND mode disarms this long after touchdown ("SIM Hit ground" then "Disarming motors").
 LAND_DISARM_S = 2.0
+#: BRAKE mode's horizontal deceleration (Copter's BRAKE_MODE_DECEL_RATE, 750 cm/s²).
+BRAKE_DECEL_MPS2 = 7.5
+#: Arm-check texts of the simulator's health checks.
+CHECK_TEXTS = {
+    "gps": "PreArm: Need 3D Fix",
+    "accel": "PreArm: Accels not healthy",
+    "gyro": "PreArm: Gyros not healthy",
+    "mag": "PreArm: Compass not healthy",
+    "baro": "PreArm: Baro not healthy",
+    "battery": "PreArm: Battery 1 unhealthy",
+    "rc": "PreArm: RC not found",
+    "ekf": "PreArm: AHRS: EKF3 not started",
+    "motors": "PreArm: Motors: check failed",
+}
 FW_VERSION = (4 << 24) | (7 << 16) | (0 << 8) | M.FIRMWARE_VERSION_TYPE_DEV
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
@@ -96,7 +120,8 @@ class ArduPilot(Personality):
         "FRAME_CLASS": 1.0,
         "FRAME_TYPE": 1.0,
     }
-    INIT_S = 3.0
+    READY_S = 40.0
+    ZERO_POSITION_WITHOUT_ESTIMATE = True
 
     def configure_vehicle(self) -> None:
         p, v = self.params, self.v
@@ -119,7 +144,6 @@ class ArduPilot(Personality):
         self.mode = STABILIZE
         self.guided_target: tuple[float, float, float, int] | None = None
         self.param_burst = 0
-        self.home_announced = False
         self.land_disarm_at = math.inf
 
     # --- identity -----------------------------------------------------------------------------
@@ -153,11 +177,27 @@ class ArduPilot(Personality):
             self.v.sysid,
         )
 
-    def prearm_failure(self) -> str | None:
-        reason = super().prearm_failure()
-        if reason is None and self.mode in NOT_ARMABLE:
-            return "Mode not armable"
-        return reason
+    def arm_refusals(self) -> list[str]:
+        """ "Arm: System not initialised" for the first half of the readiness delay (nothing else
+        is checked then), "PreArm: Need Position Estimate" for the rest of it in modes that need a
+        position, then every failing check."""
+        v = self.v
+        if v.now - v.boot_time < self.ready_s / 2:
+            return ["Arm: System not initialised"]
+        texts = []
+        if self.mode in NOT_ARMABLE:
+            texts.append("Arm: Mode not armable")
+        needs_position = self.mode == GUIDED or self.mode in NEEDS_POSITION
+        if not self.has_position() and needs_position:
+            texts.append("PreArm: Need Position Estimate")
+        texts += [CHECK_TEXTS[check] for check in v.failed_checks()]
+        return texts
+
+    def on_origin_set(self) -> None:
+        from agent.sim.telemetry import send_gps_global_origin, send_home_position
+
+        send_gps_global_origin(self.v)
+        send_home_position(self.v)
 
     def send_position_target(self) -> None:
         if self.mode != GUIDED or self.guided_target is None:
@@ -189,6 +229,8 @@ class ArduPilot(Personality):
             v.start_land()
         elif mode == RTL:
             v.start_rtl(v.home_alt + self.params["RTL_ALT"] / 100.0)
+        elif mode == BRAKE:
+            v.start_hold(BRAKE_DECEL_MPS2)
         else:
             v.start_hold()
         return True
@@ -235,10 +277,10 @@ class ArduPilot(Personality):
         if round(p[0]) == 1:
             if v.armed:
                 return ACCEPTED
-            reason = None if forced else self.prearm_failure()
-            if reason is not None:
-                prefix = "Arm" if reason in ("System not initialised", "Mode not armable") else "PreArm"
-                self.text(M.MAV_SEVERITY_CRITICAL, f"{prefix}: {reason}")
+            refusals = [] if forced else self.arm_refusals()
+            for text in refusals:
+                self.text(M.MAV_SEVERITY_CRITICAL, text)
+            if refusals:
                 return FAILED
             v.arm()
             self._announce_home()
@@ -258,20 +300,28 @@ class ArduPilot(Personality):
         self.text(M.MAV_SEVERITY_INFO, "Disarming motors")
 
     def _condition_yaw(self, p: tuple) -> int:
+        """Copter's fixed yaw: a relative angle is an offset (signed by the direction) from the
+        current yaw target; an absolute one goes the shortest way, or the given way (direction
+        ±1) even beyond 180°."""
         angle, rate, direction, relative = p[0], p[1], p[2], p[3]
         if not (finite(angle) and 0.0 <= angle <= 360.0 and relative in (0.0, 1.0)):
             return FAILED
         v = self.v
+        k = v.kin
         if finite(rate) and rate > 0:
-            v.kin.yaw_rate_max = math.radians(rate)
+            k.yaw_rate_max = math.radians(rate)
         else:
-            v.kin.yaw_rate_max = math.radians(self.params["ATC_SLEW_YAW"] / 100.0)
+            k.yaw_rate_max = math.radians(self.params["ATC_SLEW_YAW"] / 100.0)
+        direction = direction if finite(direction) else 0.0
         if relative == 1.0:
-            sign = -1.0 if finite(direction) and direction < 0 else 1.0
-            target = v.kin.yaw + sign * math.radians(angle)
-        else:
-            target = math.radians(angle)
-        v.set_yaw(target)
+            v.turn_by(math.radians(angle) * (-1.0 if direction < 0 else 1.0))
+            return ACCEPTED
+        offset = wrap_pi(math.radians(angle) - k.yaw)
+        if direction < 0 < offset:
+            offset -= 2 * math.pi
+        elif direction > 0 > offset:
+            offset += 2 * math.pi
+        v.turn_by(offset)
         return ACCEPTED
 
     def _reposition(self, cmd: Command) -> int:
@@ -377,9 +427,7 @@ class ArduPilot(Personality):
             names = list(self.params)
             self._param_value(names[self.param_burst], self.param_burst)
             self.param_burst += 1
-        if not self.home_announced and self.initialised():
-            self.home_announced = True
-            self._announce_home()
+        self.update_origin()
         if (
             v.armed
             and v.landed

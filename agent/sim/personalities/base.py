@@ -22,22 +22,29 @@ DENIED = M.MAV_RESULT_DENIED
 UNSUPPORTED = M.MAV_RESULT_UNSUPPORTED
 FAILED = M.MAV_RESULT_FAILED
 FORCE_MAGIC = 21196
+#: COMMAND_INT x and y both INT32_MAX: "not given" (MAVLink's convention), decoded as NaN.
+INT32_MAX = 0x7FFFFFFF
 
 
 class Command:
-    """COMMAND_LONG and COMMAND_INT in one shape: params 1-7 as floats, x/y as degrees."""
+    """COMMAND_LONG and COMMAND_INT in one shape: params 1-7 as floats, x/y as degrees (NaN when
+    a COMMAND_INT leaves them unset). ``raw_xy`` keeps COMMAND_INT's integers."""
 
-    __slots__ = ("command", "frame", "is_int", "p")
+    __slots__ = ("command", "frame", "is_int", "p", "raw_xy")
 
     def __init__(self, msg) -> None:
         self.command = msg.command
         if msg.get_type() == "COMMAND_INT":
             self.is_int = True
             self.frame = msg.frame
-            self.p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.x / 1e7, msg.y / 1e7, msg.z)
+            self.raw_xy = (msg.x, msg.y)
+            unset = msg.x == INT32_MAX and msg.y == INT32_MAX
+            x, y = (math.nan, math.nan) if unset else (msg.x / 1e7, msg.y / 1e7)
+            self.p = (msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z)
         else:
             self.is_int = False
             self.frame = M.MAV_FRAME_GLOBAL
+            self.raw_xy = None
             self.p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
 
 
@@ -51,12 +58,17 @@ class Personality:
     #: msg id -> Hz at boot.
     STREAMS: dict[int, float] = {}
     PARAMS: dict[str, float] = {}
-    #: Sim seconds after boot before pre-arm checks can pass (estimator converging).
-    INIT_S = 2.0
+    #: Sim seconds after boot before the estimator has a position and pre-arm checks can pass, as
+    #: observed on the firmware's SITL; a vehicle's ``ready_after_s`` overrides it.
+    READY_S = 35.0
+    #: GLOBAL_POSITION_INT without an estimate: sent with zero lat/lon (True) or not at all.
+    ZERO_POSITION_WITHOUT_ESTIMATE = False
 
     def __init__(self, vehicle: Vehicle, param_overrides: dict[str, float]):
         self.v = vehicle
         vehicle.personality = self
+        ready = vehicle.cfg.ready_after_s
+        self.ready_s = self.READY_S if ready is None else ready
         self.params = dict(self.PARAMS)
         for k, val in param_overrides.items():
             self.params[k] = float(val)
@@ -72,6 +84,8 @@ class Personality:
     def boot(self) -> None:
         """State right after power-on (also after a reboot fault)."""
         self.streams.reset(self.v.now)
+        #: The estimator set its global origin, and home with it, at its first position after boot.
+        self.origin_set = False
 
     def heartbeat_fields(self) -> tuple[int, int, int]:
         raise NotImplementedError
@@ -100,24 +114,33 @@ class Personality:
     def send_autopilot_version(self) -> None:
         raise NotImplementedError
 
-    def arm_rejection_text(self, reason: str) -> str:
-        return reason
+    def arm_refusals(self) -> list[str]:
+        """The firmware's words for every reason an arm would be refused now (empty: it would not)."""
+        raise NotImplementedError
+
+    def on_origin_set(self) -> None:
+        """The estimator just set its origin and home (ArduPilot announces them)."""
 
     # --- shared -------------------------------------------------------------------------------
-    def initialised(self) -> bool:
-        return self.v.now - self.v.boot_time >= self.INIT_S
+    def ready(self) -> bool:
+        """The estimator has converged since the last boot (``ready_s`` passed)."""
+        return self.v.now - self.v.boot_time >= self.ready_s
 
-    def prearm_failure(self) -> str | None:
-        """Why arming would be refused now, or None."""
-        v = self.v
-        if not self.initialised():
-            return "System not initialised"
-        failed = v.failed_checks()
-        if "gps" in failed:
-            return "Need 3D Fix"
-        if failed:
-            return f"{failed[0]} check failed"
-        return None
+    def has_position(self) -> bool:
+        """A global position estimate exists: the estimator converged and GPS has a fix."""
+        return self.ready() and self.v.gps_ok
+
+    def failing_checks(self) -> list[str]:
+        """What would refuse an arm, as check names: ``not_ready`` while the estimator converges,
+        then the vehicle's failed health checks (``gps``, ``accel`` ...)."""
+        checks = [] if self.ready() else ["not_ready"]
+        return checks + self.v.failed_checks()
+
+    def update_origin(self) -> None:
+        """Set the origin and home at the first position estimate after boot."""
+        if not self.origin_set and self.has_position():
+            self.origin_set = True
+            self.on_origin_set()
 
     def text(self, severity: int, text: str) -> None:
         self.v.mav.statustext_send(severity, text.encode()[:50])

@@ -1,14 +1,20 @@
-"""PX4 multicopter as a companion computer sees it on the onboard link.
+"""PX4 multicopter as a companion computer sees it on the onboard link (v1.15 behaviour).
 
 ACK results mirror PX4 Commander (src/modules/commander/Commander.cpp, ``handle_command``):
 - COMPONENT_ARM_DISARM: ``arm()`` returns TRANSITION_DENIED when pre-flight checks fail (or, for a
-  disarm, when not landed) and Commander answers ``VEHICLE_CMD_RESULT_TEMPORARILY_REJECTED``.
-- NAV_TAKEOFF: Commander only requests the AUTO_TAKEOFF mode; a denied transition is answered
-  ``TEMPORARILY_REJECTED`` ("Takeoff denied ..."). PX4 v1.11/v1.12 docs (flight_modes/takeoff): "The
-  vehicle must be armed before this mode can be engaged", so takeoff while disarmed is
-  TEMPORARILY_REJECTED. (v1.16 allows the mode while disarmed; we mirror the seed-era firmware.)
+  disarm, when not landed) and Commander answers ``VEHICLE_CMD_RESULT_TEMPORARILY_REJECTED``. The
+  reason is an EVENT, not a STATUSTEXT (see ``px4_health.py``).
+- Boot: no position (GLOBAL_POSITION_INT, LOCAL_POSITION_NED, HOME_POSITION) and no arming until the
+  estimator converged (``ready_after_s``; 30-45 s on SITL).
+- NAV_TAKEOFF: Commander only requests the AUTO_TAKEOFF mode, which v1.15 allows while disarmed: the
+  vehicle stays on the ground in TAKEOFF and the next arm climbs at once. Without a position
+  estimate the transition is refused: TEMPORARILY_REJECTED.
 - DO_REPOSITION: without the MAV_DO_REPOSITION_FLAGS_CHANGE_MODE bit in param2 Commander answers
-  UNSUPPORTED; otherwise it switches to AUTO_LOITER and the navigator flies to the target.
+  UNSUPPORTED; otherwise it switches to AUTO_LOITER and the navigator flies to the target. A
+  reposition runs *inside* AUTO_LOITER, so switching to AUTO_LOITER does not stop it; latitude,
+  longitude and altitude all NaN is the navigator's pause: stop where braking ends, keep the heading.
+  Its yaw (param4) is read in radians, and the vehicle yaws to it the shortest way.
+- Entering AUTO_LOITER from another mode (or a failsafe hold) also stops at the braking point.
 - DO_SET_MODE: a denied transition (e.g. OFFBOARD without a setpoint stream) is TEMPORARILY_REJECTED.
 - NAV_LAND is always allowed (forced transition); MAV_CMD_CONDITION_YAW is not handled: UNSUPPORTED.
 """
@@ -19,6 +25,7 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from agent.mavlink import libevents
 from agent.sim.personalities.base import (
     ACCEPTED,
     TEMPORARILY_REJECTED,
@@ -27,6 +34,7 @@ from agent.sim.personalities.base import (
     Personality,
     finite,
 )
+from agent.sim.personalities.px4_health import CHECK_EVENTS, EventSender, HealthReport, check_events
 from agent.sim.personalities.setpoints import apply_attitude, apply_local_ned
 
 M = mavlink
@@ -45,6 +53,11 @@ SUB_NAMES = {
 }
 MANUAL_MODES = (MANUAL, ALTCTL, POSCTL, ACRO, STABILIZED)
 FW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0 official
+#: A COMMAND_INT whose x and y both hold this is a NaN sent as an integer: PX4 answers DENIED.
+NAN_AS_INT = 0x7FF80000
+#: The delay phase of PX4's braking distance, ``accel_delay_max / jerk`` with accel_delay_max
+#: = 0.6 MPC_JERK_AUTO (navigator's calculate_breaking_stop): seconds at the initial speed.
+BRAKE_DELAY_S = 0.6
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
     | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
@@ -72,6 +85,7 @@ class Px4(Personality):
         M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
         M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
     }
+    READY_S = 35.0
     PARAMS = {
         "MIS_TAKEOFF_ALT": 2.5,
         "RTL_RETURN_ALT": 60.0,
@@ -81,6 +95,7 @@ class Px4(Personality):
         "MPC_XY_CRUISE": 5.0,
         "MPC_XY_VEL_MAX": 12.0,
         "MPC_ACC_HOR": 3.0,
+        "MPC_JERK_AUTO": 4.0,
         "MPC_Z_VEL_MAX_UP": 3.0,
         "MPC_Z_VEL_MAX_DN": 1.5,
         "MPC_TKO_SPEED": 1.5,
@@ -109,6 +124,12 @@ class Px4(Personality):
         super().boot()
         self.main, self.sub = AUTO, LOITER
         self.setpoint = None
+        #: Altitude (AMSL) a takeoff accepted while disarmed climbs to at the next arm.
+        self.takeoff_alt: float | None = None
+        if not hasattr(self, "events"):
+            self.events = EventSender(self.v)
+            self.health = HealthReport(self.events, lambda t: self.text(M.MAV_SEVERITY_CRITICAL, t))
+        self.health.reset()
 
     # --- identity -----------------------------------------------------------------------------
     def heartbeat_fields(self) -> tuple[int, int, int]:
@@ -141,8 +162,13 @@ class Px4(Personality):
             CAPABILITIES, FW_VERSION, 0, 0, 0, list(b"5d4c3b2a"), [0] * 8, [0] * 8, 0x26AC, 0x11, self.v.sysid
         )
 
-    def arm_rejection_text(self, reason: str) -> str:
-        return f"Preflight Fail: {reason}"
+    def arm_refusals(self) -> list[str]:
+        checks = self.failing_checks()
+        return [e.message for e in check_events(checks)] or [c for c in checks if c not in CHECK_EVENTS]
+
+    def brake_hold(self) -> None:
+        """Stop where PX4's jerk-limited braking ends (at MPC_ACC_HOR), keeping the heading."""
+        self.v.start_hold(self.params["MPC_ACC_HOR"], BRAKE_DELAY_S)
 
     # --- modes --------------------------------------------------------------------------------
     def _set_mode(self, main: int, sub: int = 0) -> int:
@@ -162,14 +188,9 @@ class Px4(Personality):
             self.text(M.MAV_SEVERITY_CRITICAL, "Unsupported auto mode")
             return TEMPORARILY_REJECTED
         if main == AUTO and sub == TAKEOFF:
-            if not v.armed:
-                self.text(M.MAV_SEVERITY_CRITICAL, "Takeoff denied! Please arm first")
-                return TEMPORARILY_REJECTED
-            self.main, self.sub = AUTO, TAKEOFF
-            target = v.home_alt + self.params["MIS_TAKEOFF_ALT"]
-            if v.landed or v.alt_amsl < target:
-                v.start_takeoff(target)
-            return ACCEPTED
+            return self._takeoff(v.home_alt + self.params["MIS_TAKEOFF_ALT"])
+        if main == AUTO and sub == LOITER and self.main == AUTO and self.sub == LOITER:
+            return ACCEPTED  # already there: a reposition under way keeps flying
         self.main, self.sub = main, sub if main == AUTO else 0
         if main == AUTO and sub == LAND:
             if not v.landed:
@@ -179,7 +200,19 @@ class Px4(Personality):
         elif main == OFFBOARD:
             self._apply_setpoint()
         elif not v.landed:
-            v.start_hold()
+            self.brake_hold()
+        return ACCEPTED
+
+    def _takeoff(self, alt_amsl: float) -> int:
+        """AUTO.TAKEOFF to ``alt_amsl``: climbs now when armed, at the next arm when disarmed."""
+        v = self.v
+        if not self.has_position():
+            return TEMPORARILY_REJECTED  # the mode needs a position estimate
+        self.main, self.sub = AUTO, TAKEOFF
+        if not v.armed:
+            self.takeoff_alt = alt_amsl
+        elif v.landed or v.alt_amsl < alt_amsl:
+            v.start_takeoff(alt_amsl)
         return ACCEPTED
 
     def _start_rtl(self) -> None:
@@ -197,19 +230,13 @@ class Px4(Personality):
         if c == M.MAV_CMD_NAV_TAKEOFF:
             if v.rc_active:
                 return TEMPORARILY_REJECTED
-            if not v.armed:
-                self.text(M.MAV_SEVERITY_CRITICAL, "Takeoff denied! Please arm first")
-                return TEMPORARILY_REJECTED
             alt = p[6] if finite(p[6]) else v.home_alt + self.params["MIS_TAKEOFF_ALT"]
             if cmd.is_int and cmd.frame in (
                 M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
                 M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
             ):
                 alt = v.home_alt + p[6] if finite(p[6]) else alt
-            self.main, self.sub = AUTO, TAKEOFF
-            if v.landed or v.alt_amsl < alt:
-                v.start_takeoff(alt)
-            return ACCEPTED
+            return self._takeoff(alt)
         if c == M.MAV_CMD_NAV_LAND:
             if v.rc_active:
                 return TEMPORARILY_REJECTED
@@ -237,6 +264,9 @@ class Px4(Personality):
             if not int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
                 return UNSUPPORTED
             return self._set_mode(int(p[1]), int(p[2]))
+        if c == M.MAV_CMD_RUN_PREARM_CHECKS:
+            self.health.update(self.failing_checks(), v.now, force=True)
+            return ACCEPTED
         # CONDITION_YAW and everything else: Commander has no handler.
         return UNSUPPORTED
 
@@ -246,12 +276,16 @@ class Px4(Personality):
         if round(p[0]) == 1:
             if v.armed:
                 return ACCEPTED
-            reason = None if forced else self.prearm_failure()
-            if reason is not None:
-                self.text(M.MAV_SEVERITY_CRITICAL, self.arm_rejection_text(reason))
+            if not forced and self.failing_checks():
+                # v1.15 says this only as an EVENT; the checks' own events were sent when they
+                # changed (or are sent again on MAV_CMD_RUN_PREARM_CHECKS).
+                self.events.send("commander_arm_denied_resolve_failures", libevents.LEVEL_CRITICAL)
                 return TEMPORARILY_REJECTED
             v.arm()
             self.text(M.MAV_SEVERITY_INFO, "Armed by external command")
+            if self.main == AUTO and self.sub == TAKEOFF and self.takeoff_alt is not None:
+                v.start_takeoff(self.takeoff_alt)  # a takeoff accepted while disarmed climbs now
+            self.takeoff_alt = None
             return ACCEPTED
         if round(p[0]) == 0:
             if not v.armed:
@@ -265,7 +299,11 @@ class Px4(Personality):
         return UNSUPPORTED
 
     def _reposition(self, cmd: Command) -> int:
+        """The navigator's DO_REPOSITION: a position, a yaw-or-altitude change around the current
+        setpoint, or (all three coordinates NaN) a pause at the braking point."""
         v, p = self.v, cmd.p
+        if cmd.raw_xy == (NAN_AS_INT, NAN_AS_INT):
+            return M.MAV_RESULT_DENIED
         flags = int(p[1]) if finite(p[1]) else 0
         if not flags & 1 or flags & ~1:
             return UNSUPPORTED
@@ -273,17 +311,25 @@ class Px4(Personality):
             return TEMPORARILY_REJECTED
         self.main, self.sub = AUTO, LOITER
         if not v.armed or v.landed:
-            return ACCEPTED  # mode switched; the navigator does not move a landed vehicle
-        cur_lat, cur_lon = v.position()
-        lat = p[4] if finite(p[4]) and not (cmd.is_int and p[4] == 0) else cur_lat
-        lon = p[5] if finite(p[5]) and not (cmd.is_int and p[5] == 0) else cur_lon
+            return ACCEPTED  # mode switched; the navigator only repositions an armed, flying vehicle
+        yaw = p[3] if finite(p[3]) else None
         alt = p[6] if finite(p[6]) else v.alt_amsl
         if cmd.is_int and cmd.frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
             alt = v.home_alt + p[6] if finite(p[6]) else v.alt_amsl
         speed = p[0] if finite(p[0]) and p[0] > 0 else None
         if speed is not None:
             v.cruise_speed = min(speed, v.kin.max_speed)
-        v.start_goto(lat, lon, alt, speed, p[3] if finite(p[3]) else None)
+        if finite(p[4]) and finite(p[5]):
+            v.start_goto(p[4], p[5], alt, speed, yaw)
+        elif finite(p[6]) or yaw is not None:
+            # Position unchanged: keep the current setpoint (a running reposition keeps its target).
+            k = v.kin
+            n, e = (k.t_n, k.t_e) if v.task in ("goto", "hold", "takeoff") else (k.n, k.e)
+            v.goto_local(n, e, alt, speed, yaw if yaw is not None else k.yaw)
+        elif v.task == "takeoff":
+            v.start_hold()
+        else:
+            self.brake_hold()
         return ACCEPTED
 
     # --- setpoints ----------------------------------------------------------------------------
@@ -319,6 +365,8 @@ class Px4(Personality):
     def tick(self) -> None:
         v = self.v
         p = self.params
+        self.update_origin()
+        self.health.update(self.failing_checks(), v.now)
         if v.armed and v.landed:
             if not v.ever_airborne and v.now - v.armed_at > p["COM_DISARM_PRFLT"] > 0:
                 v.disarm()
@@ -329,7 +377,7 @@ class Px4(Personality):
         if self.main == OFFBOARD and v.now - v.last_setpoint_at > p["COM_OF_LOSS_T"]:
             self.main, self.sub = AUTO, LOITER
             if not v.landed:
-                v.start_hold()
+                self.brake_hold()
             self.text(M.MAV_SEVERITY_CRITICAL, "Failsafe: offboard control lost, switching to Hold")
 
     def on_takeoff_done(self) -> None:

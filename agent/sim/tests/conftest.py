@@ -14,13 +14,18 @@ from dataclasses import replace
 import pytest
 from pymavlink import mavutil
 
+from agent.mavlink import libevents
 from agent.sim.config import SimConfig, VehicleConfig, default_fleet
 from agent.sim.control import request
 from agent.sim.server import Simulator
 
 mavutil.set_dialect("ardupilotmega")
+libevents.register()
 M = mavutil.mavlink
 SPEEDUP = 10.0
+#: Boot readiness delay of the test vehicles (sim seconds): far shorter than the firmware's, so the
+#: suite stays quick; tests of the delay itself set their own.
+READY_S = 3.0
 
 
 class Client:
@@ -31,8 +36,9 @@ class Client:
         self.sim = sim
         self.index = index
         self.sysid = index + 1
-        #: Every STATUSTEXT seen, so texts sent before an ACK are not lost while waiting for it.
+        #: Every STATUSTEXT and EVENT seen, so those sent before an ACK are not lost meanwhile.
         self.texts: list[str] = []
+        self.events: list = []
 
     # --- MAVLink ------------------------------------------------------------------------------
     def wait(self, mtype: str | list[str], cond: Callable | None = None, timeout: float = 3.0):
@@ -42,8 +48,7 @@ class Client:
             if msg is None:
                 continue
             mt = msg.get_type()
-            if mt == "STATUSTEXT":
-                self.texts.append(msg.text)
+            self._keep(msg)
             if (mt == mtype or (isinstance(mtype, list) and mt in mtype)) and (cond is None or cond(msg)):
                 return msg
         return None
@@ -54,8 +59,18 @@ class Client:
             msg = self.conn.recv_match(blocking=False)
             if msg is None:
                 return
-            if msg.get_type() == "STATUSTEXT":
-                self.texts.append(msg.text)
+            self._keep(msg)
+
+    def _keep(self, msg) -> None:
+        if msg.get_type() == "STATUSTEXT":
+            self.texts.append(msg.text)
+        elif msg.get_type() == "EVENT":
+            self.events.append(msg)
+
+    def event_ids(self) -> list[int]:
+        """Ids of the EVENTs seen so far (after reading what is pending)."""
+        self.drain()
+        return [e.id for e in self.events]
 
     def text(self, fragment: str, timeout: float = 3.0) -> str | None:
         """The first STATUSTEXT containing ``fragment`` (case-insensitive), seen or still to come."""
@@ -109,8 +124,8 @@ class Client:
         return st
 
     def wait_ready(self, timeout: float = 3.0) -> None:
-        """Past the boot-time estimator convergence (INIT_S)."""
-        self.until(lambda s: s["sim_time_s"] > 3.5, timeout)
+        """Past the boot-time estimator convergence (READY_S)."""
+        self.until(lambda s: s["sim_time_s"] > READY_S + 0.5, timeout)
 
     def close(self) -> None:
         self.conn.close()
@@ -134,7 +149,7 @@ def make_sim() -> Iterator[Callable[..., tuple[Simulator, Client]]]:
         speedup: float = SPEEDUP,
         **overrides,
     ):
-        vehicles = vehicles or default_fleet(1, autopilot)
+        vehicles = vehicles or default_fleet(1, autopilot, ready_after_s=READY_S)
         listen = None
         udp_base = 14540
         if transport == "udp":

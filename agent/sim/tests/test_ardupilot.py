@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
+import pytest
+
+from agent.sim.config import default_fleet
 from agent.sim.tests.conftest import M, distance_m
 
 HOME_ALT = 8.2
@@ -50,7 +54,7 @@ def test_it_is_silent_until_streams_are_requested(make_sim):
         m = c.conn.recv_match(blocking=True, timeout=0.05)
         if m is not None:
             seen.add(m.get_type())
-    assert seen <= {"HEARTBEAT", "PARAM_VALUE", "STATUSTEXT", "HOME_POSITION"}, seen
+    assert seen <= {"HEARTBEAT", "PARAM_VALUE", "STATUSTEXT", "HOME_POSITION", "GPS_GLOBAL_ORIGIN"}, seen
     assert "PARAM_VALUE" in seen  # the unsolicited burst after boot
     assert c.set_interval(M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 4) == M.MAV_RESULT_ACCEPTED
     assert c.wait("GLOBAL_POSITION_INT") is not None
@@ -210,3 +214,88 @@ def test_streams_persist_across_tcp_reconnects(make_sim):
 
     c.conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{sim.vehicles[0].tcp.port}", source_system=255)
     assert c.wait("GLOBAL_POSITION_INT") is not None
+
+
+def fly_east_guided(c, start: dict, metres: float = 60.0) -> None:
+    """A GUIDED target ``metres`` east at 5 m/s (WPNAV_SPEED), then wait for full speed."""
+    target(c, start["lat"], start["lon"] + metres / 84_000.0, start["relative_alt"])
+    c.until(lambda s: s["ground_speed"] > 4.9 and abs(s["heading"] - 90) < 2, 20)
+
+
+def test_a_target_at_the_current_spot_overshoots_and_turns_the_vehicle_around(make_sim):
+    _, c = make_sim("ardupilot", "tcp")
+    start = guided_in_air(c)
+    fly_east_guided(c, start)
+    at = c.state()
+    target(c, at["lat"], at["lon"], at["relative_alt"])  # "stop here", without a yaw
+    far = c.until(lambda s: s["ground_speed"] < 0.3, 10)
+    overshoot = distance_m(at["lat"], at["lon"], far["lat"], far["lon"])
+    assert overshoot > 4.0  # v²/2a at WPNAV_ACCEL 2.5 m/s²: 5 m
+    back = c.until(lambda s: distance_m(at["lat"], at["lon"], s["lat"], s["lon"]) < 0.5, 20)
+    assert abs((back["heading"] - 270 + 180) % 360 - 180) < 20  # it turned to fly back
+
+
+def test_brake_stops_within_its_braking_distance_and_keeps_the_heading(make_sim):
+    _, c = make_sim("ardupilot", "tcp")
+    start = guided_in_air(c)
+    fly_east_guided(c, start)
+    at = c.state()
+    assert set_mode(c, 17) == M.MAV_RESULT_ACCEPTED  # BRAKE
+    st = c.until(lambda s: s["ground_speed"] < 0.05, 10)
+    stopped = distance_m(at["lat"], at["lon"], st["lat"], st["lon"])
+    assert stopped < 2.5, stopped  # 25 / (2 * 7.5) = 1.7 m at BRAKE_MODE_DECEL_RATE
+    assert abs(st["heading"] - at["heading"]) < 1 and st["mode"] == "BRAKE"
+    time.sleep(0.3)
+    assert distance_m(st["lat"], st["lon"], c.state()["lat"], c.state()["lon"]) < 0.1  # holds
+
+
+def test_condition_yaw_goes_the_short_way_unless_told_the_direction(make_sim):
+    _, c = make_sim("ardupilot", "tcp")
+    guided_in_air(c, 3.0)
+
+    def turns(expected_deg: float, *params: float) -> None:
+        """CONDITION_YAW ``params`` rotates the vehicle by ``expected_deg`` and stops there."""
+        before = c.state()["yaw_turned_deg"]
+        assert c.long(M.MAV_CMD_CONDITION_YAW, *params) == M.MAV_RESULT_ACCEPTED
+        c.until(lambda s: abs(s["yaw_turned_deg"] - before - expected_deg) < 1, 15)
+        time.sleep(0.3)
+        assert c.state()["yaw_turned_deg"] - before == pytest.approx(expected_deg, abs=1)
+
+    turns(-90, 270, 0, 0, 0)  # absolute 270 from north, direction 0: the short way
+    turns(90, 0, 0, 1, 0)  # absolute 0 (from 270) clockwise
+    turns(270, 270, 0, 1, 0)  # absolute 270 (from 0) clockwise: the long way
+    turns(270, 270, 0, 1, 1)  # relative 270 clockwise
+    turns(-300, 300, 0, -1, 1)  # relative 300 counter-clockwise
+
+
+def test_a_refused_arm_reports_every_failing_check_at_once(make_sim):
+    _, c = make_sim("ardupilot", "tcp")
+    c.heartbeat()
+    c.wait_ready()
+    assert set_mode(c, GUIDED) == M.MAV_RESULT_ACCEPTED
+    assert c.control(fault="health_fail", check="accel") == {"ok": True}
+    assert c.control(fault="health_fail", check="gyro") == {"ok": True}
+    c.drain()
+    c.texts.clear()
+    assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_FAILED
+    assert c.text("Accels not healthy") is not None and c.text("Gyros not healthy") is not None
+
+
+def test_arming_needs_the_ekf_which_then_announces_its_origin_and_home(make_sim):
+    slow = replace(default_fleet(1, "ardupilot")[0], ready_after_s=8.0)
+    _, c = make_sim("ardupilot", "tcp", vehicles=(slow,))
+    c.heartbeat()
+    assert c.set_interval(M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 5) == M.MAV_RESULT_ACCEPTED
+    gpi = c.wait("GLOBAL_POSITION_INT")
+    assert (gpi.lat, gpi.lon) == (0, 0)  # no EKF origin yet
+    assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_FAILED
+    assert c.text("Arm: System not initialised") is not None
+    assert set_mode(c, GUIDED) == M.MAV_RESULT_ACCEPTED  # allowed before the EKF has a position
+    c.until(lambda s: s["sim_time_s"] > 4.5)
+    assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_FAILED
+    assert c.text("PreArm: Need Position Estimate") is not None
+    origin = c.wait("GPS_GLOBAL_ORIGIN", timeout=3)
+    assert origin is not None and origin.latitude == round(40.633490 * 1e7)
+    assert c.wait("HOME_POSITION") is not None
+    assert c.wait("GLOBAL_POSITION_INT").lat != 0
+    assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED

@@ -61,6 +61,8 @@ def test_it_reads_the_simulator_part_of_a_seed_style_fleet_file(tmp_path):
         ("- simulator: {battery: {floor_fraction: 2}}", "[0].simulator.battery.floor_fraction"),
         ("- simulator: {faults: [{type: gps_loss, at_s: 3}]}", "[0].simulator.faults[0].duration_s"),
         ("- simulator: {colour: red}", "[0].simulator.colour"),
+        ("- simulator: {ready_after_s: -1}", "[0].simulator.ready_after_s"),
+        ("- simulator: {ready_after_s: soon}", "[0].simulator.ready_after_s"),
         ("{not: a list}", "non-empty list"),
     ],
 )
@@ -69,6 +71,22 @@ def test_a_bad_fleet_file_names_the_key(tmp_path, text, key):
     fleet.write_text(text)
     with pytest.raises(ConfigError, match=key.replace("[", r"\[").replace("]", r"\]")):
         load_fleet(fleet)
+
+
+def test_the_readiness_delay_defaults_to_the_firmwares_and_the_cli_sets_it_where_the_file_does_not(
+    tmp_path,
+):
+    from agent.sim.__main__ import build_parser, config_from_args
+    from agent.sim.personalities import PERSONALITIES
+
+    assert (PERSONALITIES["px4"].READY_S, PERSONALITIES["ardupilot"].READY_S) == (35.0, 40.0)
+    fleet = tmp_path / "fleet.yml"
+    fleet.write_text("- simulator: {ready_after_s: 12.5}\n- simulator: {autopilot: ardupilot}\n")
+    assert [v.ready_after_s for v in load_fleet(fleet)] == [12.5, None]
+    cfg = config_from_args(build_parser().parse_args(["-c", str(fleet), "--ready-after", "2"]))
+    assert [v.ready_after_s for v in cfg.vehicles] == [12.5, 2.0]
+    cfg = config_from_args(build_parser().parse_args(["-n", "2"]))
+    assert [v.ready_after_s for v in cfg.vehicles] == [None, None]
 
 
 def test_the_cli_exits_2_with_one_line_on_bad_config(tmp_path):
@@ -80,6 +98,8 @@ def test_the_cli_exits_2_with_one_line_on_bad_config(tmp_path):
     assert len(lines) == 1 and "full_drain_s" in lines[0] and "bad.yml" in lines[0]
     res = run_cli("--speedup", "0")
     assert res.returncode == 2 and "--speedup" in res.stderr
+    res = run_cli("--ready-after", "601")
+    assert res.returncode == 2 and "--ready-after" in res.stderr
     assert run_cli("-c", str(tmp_path / "missing.yml")).returncode == 2
 
 

@@ -12,7 +12,7 @@ from agent.sim.battery import Battery
 from agent.sim.config import BATTERY_PRESETS, SimConfig, default_fleet
 from agent.sim.physics import Kinematics
 from agent.sim.server import Simulator
-from agent.sim.tests.conftest import M
+from agent.sim.tests.conftest import READY_S, M
 
 NAN = math.nan
 
@@ -21,7 +21,8 @@ def scripted_flight(seed: int) -> list[tuple[float, float, float, float]]:
     """Commands over real UDP at fixed sim times, the sim stepped by hand; returns the sampled path."""
     listen = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=255)
     port = listen.port.getsockname()[1]
-    cfg = replace(SimConfig(), vehicles=default_fleet(1), udp_base=port, tcp_base=0, seed=seed)
+    vehicles = default_fleet(1, ready_after_s=READY_S)
+    cfg = replace(SimConfig(), vehicles=vehicles, udp_base=port, tcp_base=0, seed=seed)
     sim = Simulator(cfg)
     sim.open()
     v = sim.vehicles[0].vehicle

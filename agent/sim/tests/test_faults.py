@@ -8,7 +8,7 @@ from dataclasses import replace
 
 from agent.sim.config import FaultSpec, default_fleet
 from agent.sim.control import request
-from agent.sim.tests.conftest import M, distance_m
+from agent.sim.tests.conftest import READY_S, M, distance_m
 
 NAN = math.nan
 
@@ -135,7 +135,10 @@ def test_wind_pushes_the_vehicle_off_and_the_controller_brings_it_back(make_sim)
 
 
 def test_config_faults_fire_at_their_sim_time(make_sim):
-    v = replace(default_fleet(1)[0], faults=(FaultSpec("battery_drop", 2.0, {"fraction": 0.5}),))
+    v = replace(
+        default_fleet(1, ready_after_s=READY_S)[0],
+        faults=(FaultSpec("battery_drop", 2.0, {"fraction": 0.5}),),
+    )
     _, c = make_sim("px4", vehicles=(v,))
     st = c.until(lambda s: s["battery"] < 0.6, 3)
     assert st["sim_time_s"] >= 2.0 and abs(st["battery"] - 0.5) < 1e-3

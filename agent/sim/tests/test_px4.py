@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import math
+import struct
 import time
+from dataclasses import replace
 
+from agent.mavlink.libevents import event_id
+from agent.sim.config import default_fleet
 from agent.sim.tests.conftest import M, distance_m
 
 NAN = math.nan
@@ -40,22 +44,70 @@ def test_it_streams_telemetry_by_default(make_sim):
     assert abs(gpi.lat / 1e7 - 40.633490) < 1e-6 and abs(gpi.alt / 1000 - HOME_ALT) < 0.01
 
 
-def test_it_rejects_takeoff_while_disarmed_with_temporarily_rejected(make_sim):
+def test_it_accepts_a_takeoff_while_disarmed_and_climbs_at_the_next_arm(make_sim):
     _, c = make_sim("px4")
     c.heartbeat()
-    result = c.long(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, NAN)
-    assert result == M.MAV_RESULT_TEMPORARILY_REJECTED
-    assert c.state()["landed"]
+    c.wait_ready()
+    assert c.long(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, HOME_ALT + 4) == M.MAV_RESULT_ACCEPTED
+    time.sleep(0.3)
+    st = c.state()
+    assert st["mode"] == "AUTO.TAKEOFF" and st["landed"] and not st["armed"]
+    assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    c.until(lambda s: s["relative_alt"] > 3.8, 6)
 
 
-def test_it_rejects_arming_with_a_failing_check_and_says_why(make_sim):
+def test_it_refuses_a_takeoff_before_it_has_a_position(make_sim):
+    slow = replace(default_fleet(1, "px4")[0], ready_after_s=60.0)
+    _, c = make_sim("px4", vehicles=(slow,))
+    c.heartbeat()
+    assert c.long(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, NAN) == M.MAV_RESULT_TEMPORARILY_REJECTED
+    assert c.state()["mode"] == "AUTO.LOITER"
+
+
+def test_it_sends_no_position_and_refuses_arming_until_the_estimator_is_ready(make_sim):
+    slow = replace(default_fleet(1, "px4")[0], ready_after_s=8.0)
+    _, c = make_sim("px4", vehicles=(slow,))
+    c.heartbeat()
+    assert c.set_interval(M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 5) == M.MAV_RESULT_ACCEPTED
+    c.drain()
+    assert c.wait(["GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "HOME_POSITION"], timeout=0.3) is None
+    assert c.wait("ATTITUDE") is not None  # the other streams flow
+    assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_TEMPORARILY_REJECTED
+    assert not c.wait("SYS_STATUS").onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
+    gpi = c.wait("GLOBAL_POSITION_INT", timeout=3)
+    assert gpi is not None and gpi.time_boot_ms >= 8000
+    assert c.wait("HOME_POSITION", timeout=3) is not None
+    assert c.long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN) == M.MAV_RESULT_ACCEPTED
+    origin = c.wait("GPS_GLOBAL_ORIGIN")
+    assert (origin.latitude, origin.altitude) == (round(40.633490 * 1e7), round(HOME_ALT * 1000))
+    assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+
+
+def test_a_refused_arm_is_an_event_and_the_reasons_come_with_a_prearm_check_report(make_sim):
     _, c = make_sim("px4")
     c.heartbeat()
     c.wait_ready()
     assert c.control(fault="health_fail", check="mag") == {"ok": True}
+    c.until(lambda s: "mag" in s["failed_checks"])
+    c.drain()
+    c.texts.clear()
+    c.events.clear()
     assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_TEMPORARILY_REJECTED
-    text = c.text("Preflight Fail")
-    assert text is not None and "mag" in text
+    time.sleep(0.2)
+    assert event_id("commander_arm_denied_resolve_failures") in c.event_ids()
+    assert not [t for t in c.texts if "Arming denied" in t]  # v1.15: not as STATUSTEXT
+    # The checks were reported when they changed; MAV_CMD_RUN_PREARM_CHECKS reports them again.
+    c.events.clear()
+    assert c.long(M.MAV_CMD_RUN_PREARM_CHECKS) == M.MAV_RESULT_ACCEPTED
+    time.sleep(0.2)
+    ids = c.event_ids()
+    summary, mag = event_id("commander_arming_check_summary"), event_id("check_mag_no_data")
+    assert ids[0] == summary and mag in ids and ids[-1] == event_id("commander_health_summary")
+    event = next(e for e in c.events if e.id == mag)
+    assert event.log_levels & 0x0F == 3  # error
+    modes, _component, instance = struct.unpack_from("<IBB", event.arguments)
+    assert (modes, instance) == (0xFFFFFFFF, 0)
+    assert c.text("Preflight Fail: No valid data from Compass 0") is not None
     status = c.wait("SYS_STATUS")
     assert not status.onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_3D_MAG
     assert c.control(fault="health_fail", check="mag", clear=True) == {"ok": True}
@@ -94,6 +146,49 @@ def test_it_repositions_by_command_int_and_command_long(make_sim):
     c.until(lambda s: abs(s["heading"] - 90) < 2, 3)
     # Without the change-mode flag PX4 Commander answers UNSUPPORTED.
     assert c.long(M.MAV_CMD_DO_REPOSITION, -1, 0, 0, NAN, lat, lon, 20) == M.MAV_RESULT_UNSUPPORTED
+
+
+def fly_east(c, start: dict, metres: float = 60.0) -> tuple[float, float]:
+    """Reposition ``metres`` east at 5 m/s and wait for full speed; returns the target."""
+    lat, lon = start["lat"], start["lon"] + metres / 84_000.0
+    assert c.long(M.MAV_CMD_DO_REPOSITION, 5, 1, 0, math.pi / 2, lat, lon, start["alt_amsl"]) == 0
+    c.until(lambda s: s["ground_speed"] > 4.9 and abs(s["heading"] - 90) < 1, 15)
+    return lat, lon
+
+
+def test_switching_to_hold_does_not_stop_a_reposition(make_sim):
+    _, c = make_sim("px4")
+    start = armed_in_air(c)
+    lat, lon = fly_east(c, start)
+    assert c.long(M.MAV_CMD_DO_SET_MODE, 1, 4, 3) == M.MAV_RESULT_ACCEPTED  # AUTO.LOITER
+    c.until(lambda s: distance_m(s["lat"], s["lon"], lat, lon) < 0.5, 20)
+
+
+def test_a_reposition_to_nowhere_pauses_where_braking_ends_keeping_the_heading(make_sim):
+    _, c = make_sim("px4")
+    start = armed_in_air(c)
+    lat, lon = fly_east(c, start)
+    at = c.state()
+    assert (
+        c.int_(M.MAV_CMD_DO_REPOSITION, M.MAV_FRAME_GLOBAL, -1, 1, 0, NAN, 0x7FFFFFFF, 0x7FFFFFFF, NAN) == 0
+    )
+    st = c.until(lambda s: s["ground_speed"] < 0.05, 10)
+    stopped = distance_m(at["lat"], at["lon"], st["lat"], st["lon"])
+    # MPC_ACC_HOR 3 m/s² and the 0.6 s delay of PX4's braking distance: 25/6 + 3 = 7.2 m at 5 m/s.
+    assert 6.0 < stopped < 8.5, stopped
+    assert abs(st["heading"] - 90) < 1 and st["mode"] == "AUTO.LOITER"
+    assert distance_m(st["lat"], st["lon"], lat, lon) > 30
+    assert (
+        c.int_(M.MAV_CMD_DO_REPOSITION, 0, -1, 1, 0, NAN, 0x7FF80000, 0x7FF80000, NAN) == M.MAV_RESULT_DENIED
+    )
+
+
+def test_a_yaw_only_reposition_keeps_the_running_target(make_sim):
+    _, c = make_sim("px4")
+    start = armed_in_air(c)
+    lat, lon = fly_east(c, start, 30.0)
+    assert c.long(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, 0.0, NAN, NAN, NAN) == 0
+    c.until(lambda s: distance_m(s["lat"], s["lon"], lat, lon) < 0.5 and abs(s["heading"]) < 2, 15)
 
 
 def test_it_returns_at_least_ten_metres_above_home_then_lands_and_disarms(make_sim):
