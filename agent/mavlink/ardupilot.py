@@ -9,6 +9,7 @@ name inside GUIDED comes from what the agent is doing (takeoff, offboard or hold
 from __future__ import annotations
 
 import logging
+import math
 import queue
 from typing import Any
 
@@ -16,7 +17,7 @@ from agent.mavlink.base import MavlinkDriver
 from agent.mavlink.connection import mavutil
 from agent.mavlink.driver import CommandRejected, GlobalTarget
 from agent.mavlink.link import MavLink
-from agent.mavlink.modes import COPTER_GUIDED, COPTER_RTL, ModeName, copter_mode
+from agent.mavlink.modes import COPTER_BRAKE, COPTER_GUIDED, COPTER_RTL, ModeName, copter_mode
 from agent.mavlink.vehicle import GlobalPosition
 
 log = logging.getLogger(__name__)
@@ -24,6 +25,8 @@ mavlink = mavutil.mavlink
 
 #: SET_POSITION_TARGET_GLOBAL_INT type_mask: position only (velocity, acceleration, yaw ignored).
 POSITION_ONLY = 0x0DF8
+#: The same with the yaw field used.
+POSITION_AND_YAW = POSITION_ONLY & ~0x0400
 #: A takeoff counts as climbing until this fraction of its altitude (the core's goto gate too).
 TAKEOFF_DONE_FRACTION = 0.95
 #: Echo tolerances: 1e-7 degree units of the int fields, and metres.
@@ -97,10 +100,17 @@ class ArduPilotDriver(MavlinkDriver):
     def _ensure_guided(self, operation: str) -> None:
         self._set_mode(operation, COPTER_GUIDED, "GUIDED")
 
-    def _fly_to(
-        self, operation: str, lat_deg: float, lon_deg: float, alt_amsl_m: float, home: GlobalPosition
+    def _fly_to(  # noqa: PLR0917 - a position target's fields
+        self,
+        operation: str,
+        lat_deg: float,
+        lon_deg: float,
+        alt_amsl_m: float,
+        home: GlobalPosition,
+        yaw_deg: float | None = None,
     ) -> None:
-        """Send a GUIDED position target and wait for its echo, resending on each attempt."""
+        """Send a GUIDED position target and wait for its echo, resending on each attempt.
+        Without ``yaw_deg`` Copter turns to face the target."""
         lat_int, lon_int = round(lat_deg * 1e7), round(lon_deg * 1e7)
         relative_alt = alt_amsl_m - home.alt_amsl_m
         link = self.link
@@ -115,9 +125,10 @@ class ArduPilotDriver(MavlinkDriver):
                 and abs(msg.alt - expected_alt) <= _ECHO_ALT_M
             )
 
+        mask, yaw_rad = (POSITION_ONLY, 0.0) if yaw_deg is None else (POSITION_AND_YAW, math.radians(yaw_deg))
         message = link.mav.set_position_target_global_int_encode(
             0, link.target_system, link.target_component, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-            POSITION_ONLY, lat_int, lon_int, relative_alt, 0, 0, 0, 0, 0, 0, 0, 0,
+            mask, lat_int, lon_int, relative_alt, 0, 0, 0, 0, 0, 0, yaw_rad, 0,
         )  # fmt: skip
         with link.expect(is_echo) as inbox:
             for _ in range(link.command_attempts):
@@ -177,14 +188,23 @@ class ArduPilotDriver(MavlinkDriver):
         self._yaw("goto", state.heading_deg if target.yaw_deg is None else target.yaw_deg)
 
     def hold(self) -> None:
+        """Stop and hold in BRAKE: Copter stops as fast as it can (BRAKE_MODE_DECEL_RATE) and keeps
+        its heading. A GUIDED target at the current position would overshoot it at speed, turn
+        round to face it and fly back. Where BRAKE is refused (it needs a position estimate),
+        GUIDED holds the current position with the current heading instead."""
         state = self.armed_state("hold")
+        self.stop_stream()
+        self._end_takeoff()
+        try:
+            self._set_mode("hold", COPTER_BRAKE, "BRAKE")
+            return
+        except CommandRejected as exc:
+            log.warning("BRAKE refused (%s); holding in GUIDED", exc.reason)
         home = self.home_of("hold", state)
         here = self.position_of("hold", state)
-        self.stop_stream()
         self._ensure_guided("hold")  # LOITER would need an RC; GUIDED holds a target
-        self._end_takeoff()
         self.link.refresh_mode()
-        self._fly_to("hold", here.lat_deg, here.lon_deg, here.alt_amsl_m, home)
+        self._fly_to("hold", here.lat_deg, here.lon_deg, here.alt_amsl_m, home, state.heading_deg)
 
     def set_heading(self, heading_deg: float) -> None:
         self.armed_state("heading")

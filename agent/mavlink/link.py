@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import collections
 import logging
+import math
 import queue
 import threading
 import time
@@ -48,6 +49,15 @@ _NOT_AUTOPILOTS = frozenset(
 _REBOOT_BACKSTEP_MS = 1000
 
 Matcher = Callable[[Any], bool]
+
+
+#: COMMAND_INT x/y meaning "not given".
+INT32_MAX = 0x7FFFFFFF
+
+
+def _int_degrees(degrees: float) -> int:
+    """COMMAND_INT's x/y: degrees * 1e7, INT32_MAX for NaN."""
+    return INT32_MAX if math.isnan(degrees) else round(degrees * 1e7)
 
 
 def mav_result_name(result: int) -> str:
@@ -225,7 +235,8 @@ class MavLink:
 
         Retries reuse MAVLink's ``confirmation`` counter (COMMAND_LONG only; COMMAND_INT has none).
         MAV_RESULT_IN_PROGRESS keeps waiting for the final ACK. No ACK at all raises CommandRejected.
-        For COMMAND_INT, params 5 and 6 are latitude/longitude in degrees, scaled here to 1e7.
+        For COMMAND_INT, params 5 and 6 are latitude/longitude in degrees, scaled here to 1e7; NaN
+        (not given) is sent as INT32_MAX, MAVLink's "unset" for COMMAND_INT.
         """
         timeout_s = self.ack_timeout_s if timeout_s is None else timeout_s
         p = list(params) + [0.0] * (7 - len(params))
@@ -243,7 +254,7 @@ class MavLink:
                 if use_int:
                     message = self.mav.command_int_encode(
                         self.target_system, self.target_component, frame, command, 0, 0,
-                        p[0], p[1], p[2], p[3], round(p[4] * 1e7), round(p[5] * 1e7), p[6],
+                        p[0], p[1], p[2], p[3], _int_degrees(p[4]), _int_degrees(p[5]), p[6],
                     )  # fmt: skip
                 else:
                     message = self.mav.command_long_encode(

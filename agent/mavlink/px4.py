@@ -17,8 +17,6 @@ from agent.mavlink.connection import mavutil
 from agent.mavlink.driver import CommandRejected, GlobalTarget
 from agent.mavlink.link import MavLink
 from agent.mavlink.modes import (
-    PX4_AUTO_LOITER,
-    PX4_MAIN_AUTO,
     PX4_MAIN_OFFBOARD,
     px4_custom_mode,
 )
@@ -108,9 +106,22 @@ class Px4Driver(MavlinkDriver):
         self._reposition("goto", target)
 
     def hold(self) -> None:
+        """Stop and hold, with DO_REPOSITION and no coordinates: the navigator's pause.
+
+        A reposition runs inside AUTO.LOITER, so switching to AUTO.LOITER would leave a running
+        goto flying on. With latitude, longitude, altitude and yaw all NaN the navigator instead
+        holds where its own jerk-limited braking ends (MPC_ACC_HOR, MPC_JERK_AUTO) with the heading
+        it has: no overshoot and fly-back, as a target at the current position gives at speed,
+        and no turn. A vehicle still taking off holds where it is."""
         self.armed_state("hold")
         self.stop_stream()
-        self._set_mode("hold", PX4_MAIN_AUTO, PX4_AUTO_LOITER)
+        self.link.command_ok(
+            "hold",
+            mavlink.MAV_CMD_DO_REPOSITION,
+            (-1, mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0, NAN, NAN, NAN, NAN),
+            use_int=True,
+            frame=mavlink.MAV_FRAME_GLOBAL,
+        )
 
     def set_heading(self, heading_deg: float) -> None:
         state = self.armed_state("heading")
