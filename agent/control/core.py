@@ -31,7 +31,14 @@ from agent.config import AgentConfig
 from agent.control import commands as c
 from agent.control.link import GroundLink
 from agent.control.status import command_status, log_line, system_status
-from agent.control.tracker import Tracked, climbed_enough_for_queued, finished, in_air, landed
+from agent.control.tracker import (
+    Tracked,
+    climbed_enough_for_queued,
+    finished,
+    in_air,
+    landed,
+    turn_steps,
+)
 from agent.mavlink.driver import CommandRejected, DriverError, FlightController, GlobalTarget, NotConnected
 from agent.mavlink.vehicle import GlobalPosition, VehicleState
 from agent.protocol import ProtocolError, decode, loads, validate_command
@@ -181,11 +188,7 @@ class CommandCore:
         elif isinstance(cmd, c.Goto | c.Move):
             self._goto_or_queue(cmd, state)
         elif isinstance(cmd, c.Turn):
-            target = geo.normalize_deg(state.heading_deg + cmd.by_deg)
-            if self._call(cmd, self.fc.set_heading, target):
-                self._drop_queued()
-                self._replace_running(Tracked(cmd, target_heading_deg=target), "other")
-                self._status(cmd, "start")
+            self._start_turn(cmd, state)
         elif isinstance(cmd, c.Cancel):
             if self._call(cmd, self.fc.hold):
                 self._drop_queued()
@@ -269,6 +272,29 @@ class CommandCore:
             self._replace_running(tracked, "other")
             self._status(cmd, "start", coords=tracked.coords)
 
+    def _start_turn(self, cmd: c.Turn, state: VehicleState) -> None:
+        """Turn by ``cmd.by_deg`` in steps the autopilot cannot take the short way round."""
+        steps = turn_steps(state.heading_deg, cmd.by_deg)
+        if self._call(cmd, self.fc.set_heading, steps[0], cmd.by_deg >= 0):
+            self._drop_queued()
+            self._replace_running(Tracked(cmd, target_heading_deg=steps[-1], turn_steps=steps), "other")
+            self._status(cmd, "start")
+
+    def _advance_turn(self, running: Tracked, state: VehicleState) -> None:
+        """Send a turn's next step once the current one is nearly reached."""
+        heading = running.next_turn_step(state)
+        if heading is None:
+            return
+        assert isinstance(running.command, c.Turn)
+        try:
+            self.fc.set_heading(heading, running.command.by_deg >= 0)
+        except DriverError as exc:
+            reason = failure_reason(exc)
+            log.error("%s - Turn step to %.1f deg refused: %s", self.drone_id, heading, reason)
+            self._interrupt(f"turn step refused: {reason}")
+            return
+        running.turn_step += 1
+
     def _offboard(self, cmd: c.OffboardSetpoint, state: VehicleState) -> None:
         """Send a setpoint, starting offboard first when it is not active (seed §4.1.3)."""
         active = self._expected == "offboard" and state.flight_mode == "offboard"
@@ -295,14 +321,8 @@ class CommandCore:
         """Call the flight controller; a refusal becomes the command's ``failure`` status."""
         try:
             method(*args)
-        except CommandRejected as exc:
-            self._fail(cmd, exc.reason)
-            return False
-        except NotConnected:
-            self._fail(cmd, DISCONNECTED)
-            return False
         except DriverError as exc:
-            self._fail(cmd, str(exc) or type(exc).__name__)
+            self._fail(cmd, failure_reason(exc))
             return False
         return True
 
@@ -419,6 +439,9 @@ class CommandCore:
         if self._expected in ("land", "return") and landed(state):
             self._set_expected(None)  # down: a later goto is no longer "during a landing"
         running = self.running
+        if running is not None and running.turn_steps and state.armed:
+            self._advance_turn(running, state)
+        running = self.running
         if running is not None:
             if finished(running, state, self.config.acceptance_radius_m, self._clock()):
                 self._finish_running()
@@ -481,6 +504,15 @@ class CommandCore:
         )
         log.log(level, "%s", log_line(message, target))
         self._publish(message)
+
+
+def failure_reason(exc: DriverError) -> str:
+    """What a refused flight-controller call says in a status's ``reason``."""
+    if isinstance(exc, CommandRejected):
+        return exc.reason
+    if isinstance(exc, NotConnected):
+        return DISCONNECTED
+    return str(exc) or type(exc).__name__
 
 
 def _echo_cmd_id(obj: dict[str, Any]) -> str | None:

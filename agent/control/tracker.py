@@ -6,7 +6,8 @@ is decided here from :class:`VehicleState` snapshots, identically for PX4 and Ar
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 from agent import geo
 from agent.control.commands import OFFBOARD_WITH_TARGET, Command, OffboardSetpoint
@@ -14,6 +15,12 @@ from agent.mavlink.vehicle import GlobalPosition, VehicleState
 
 #: A turn is done when the heading is this close to its target, degrees.
 TURN_TOLERANCE_DEG = 2.0
+#: A turn is flown in equal steps no larger than this, each an absolute heading: both firmwares
+#: turn the shortest way to an absolute heading, so a step must stay well below 180 degrees.
+MAX_TURN_STEP_DEG = 120.0
+#: The next step is sent when the heading is this close to the current one, so the vehicle keeps
+#: turning; the next heading is then at most MAX_TURN_STEP_DEG + this away, still the short way.
+TURN_STEP_LEAD_DEG = 30.0
 #: A goto/move queued during a takeoff starts once the climb reaches this fraction of the target
 #: (ArduPilot abandons a takeoff when it receives a position target, see the ArduPilot notes).
 QUEUED_START_FRACTION = 0.95
@@ -36,6 +43,10 @@ class Tracked:
     target_relative_alt_m: float | None = None
     #: turn: heading to reach.
     target_heading_deg: float | None = None
+    #: turn: the absolute heading of each step (the last is ``target_heading_deg``), and the one
+    #: the autopilot was last sent.
+    turn_steps: tuple[float, ...] = field(default_factory=tuple)
+    turn_step: int = 0
     #: land/return: monotonic time the vehicle was first seen on the ground, armed.
     on_ground_since_s: float | None = None
 
@@ -60,6 +71,26 @@ class Tracked:
     @property
     def ends_on_landing(self) -> bool:
         return self.name in ("land", "return")
+
+    @property
+    def turn_heading_deg(self) -> float:
+        """The heading of the turn step under way."""
+        return self.turn_steps[self.turn_step]
+
+    def next_turn_step(self, state: VehicleState) -> float | None:
+        """The next step's heading once the current step is nearly reached, else None."""
+        if self.turn_step + 1 >= len(self.turn_steps):
+            return None
+        error = geo.angle_difference_deg(state.heading_deg, self.turn_heading_deg)
+        return self.turn_steps[self.turn_step + 1] if abs(error) <= TURN_STEP_LEAD_DEG else None
+
+
+def turn_steps(start_heading_deg: float, by_deg: float) -> tuple[float, ...]:
+    """Absolute headings that rotate from ``start_heading_deg`` by ``by_deg`` (clockwise positive,
+    any size) in equal steps of at most MAX_TURN_STEP_DEG."""
+    count = max(1, math.ceil(abs(by_deg) / MAX_TURN_STEP_DEG))
+    step = by_deg / count
+    return tuple(geo.normalize_deg(start_heading_deg + step * (i + 1)) for i in range(count))
 
 
 def landed(state: VehicleState) -> bool:
@@ -94,6 +125,9 @@ def finished(tracked: Tracked, state: VehicleState, acceptance_radius_m: float, 
             return False
         return geo.distance_3d_m(state.position, tracked.target) <= acceptance_radius_m
     if tracked.target_heading_deg is not None:
+        # Only the last step's heading counts: a turn of 360 degrees starts at its target.
+        if tracked.turn_step < len(tracked.turn_steps) - 1:
+            return False
         error = geo.angle_difference_deg(state.heading_deg, tracked.target_heading_deg)
         return abs(error) <= TURN_TOLERANCE_DEG
     return False

@@ -140,8 +140,11 @@ class ArduPilotDriver(MavlinkDriver):
                     continue
         raise CommandRejected(operation, f"no position target echo within {link.ack_timeout_s:g} s")
 
-    def _yaw(self, operation: str, heading_deg: float) -> None:
-        self.link.command_ok(operation, mavlink.MAV_CMD_CONDITION_YAW, (heading_deg % 360.0, 0, 0, 0))
+    def _yaw(self, operation: str, heading_deg: float, clockwise: bool | None = None) -> None:
+        """CONDITION_YAW to an absolute heading: the shortest way, or the way ``clockwise`` says
+        (direction ±1 makes Copter go that way even beyond 180 degrees)."""
+        direction = 0 if clockwise is None else (1 if clockwise else -1)
+        self.link.command_ok(operation, mavlink.MAV_CMD_CONDITION_YAW, (heading_deg % 360.0, 0, direction, 0))
 
     # --- operations --------------------------------------------------------------------------------
     def before_arm(self) -> None:
@@ -206,12 +209,12 @@ class ArduPilotDriver(MavlinkDriver):
         self.link.refresh_mode()
         self._fly_to("hold", here.lat_deg, here.lon_deg, here.alt_amsl_m, home, state.heading_deg)
 
-    def set_heading(self, heading_deg: float) -> None:
+    def set_heading(self, heading_deg: float, clockwise: bool | None = None) -> None:
         self.armed_state("heading")
         self.stop_stream()
         self._ensure_guided("heading")
         self.link.refresh_mode()
-        self._yaw("heading", heading_deg)
+        self._yaw("heading", heading_deg, clockwise)
 
     def enter_offboard(self) -> None:
         self._end_takeoff()

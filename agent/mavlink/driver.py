@@ -128,8 +128,12 @@ class FlightController(ABC):
         """Stop and hold the current position (cancel)."""
 
     @abstractmethod
-    def set_heading(self, heading_deg: float) -> None:
-        """Turn in place to ``heading_deg`` (clockwise from North), holding position."""
+    def set_heading(self, heading_deg: float, clockwise: bool | None = None) -> None:
+        """Turn in place to ``heading_deg`` (clockwise from North), holding position.
+
+        PX4 turns the shortest way whatever ``clockwise`` says, so callers keep each call well
+        within 180 degrees of the heading (the command core turns in steps); ArduPilot is also
+        told the direction (None: the shortest way)."""
 
     @abstractmethod
     def start_offboard(self, setpoint: Setpoint | None = None) -> None:

@@ -113,8 +113,8 @@ class AutoFlightController(FlightController):
     def hold(self) -> None:
         self.driver.hold()
 
-    def set_heading(self, heading_deg: float) -> None:
-        self.driver.set_heading(heading_deg)
+    def set_heading(self, heading_deg: float, clockwise: bool | None = None) -> None:
+        self.driver.set_heading(heading_deg, clockwise)
 
     def start_offboard(self, setpoint: Setpoint | None = None) -> None:
         self.driver.start_offboard(setpoint)

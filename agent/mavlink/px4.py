@@ -123,7 +123,8 @@ class Px4Driver(MavlinkDriver):
             frame=mavlink.MAV_FRAME_GLOBAL,
         )
 
-    def set_heading(self, heading_deg: float) -> None:
+    def set_heading(self, heading_deg: float, clockwise: bool | None = None) -> None:
+        # DO_REPOSITION's yaw (radians in v1.15) is absolute and flown the shortest way.
         state = self.armed_state("heading")
         here = self.position_of("heading", state)
         self.stop_stream()

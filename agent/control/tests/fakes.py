@@ -118,8 +118,8 @@ class FakeFlightController(FlightController):
         self._do("hold")
         self.set(flight_mode="hold", manual=False)
 
-    def set_heading(self, heading_deg: float) -> None:
-        self._do("set_heading", heading_deg)
+    def set_heading(self, heading_deg: float, clockwise: bool | None = None) -> None:
+        self._do("set_heading", heading_deg, clockwise)
 
     def start_offboard(self, setpoint: Setpoint | None = None) -> None:
         self._do("start_offboard", setpoint)

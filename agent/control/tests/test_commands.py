@@ -223,7 +223,7 @@ def test_turn_rotates_relative_to_the_heading_and_finishes_within_two_degrees(ri
     rig.flying()
     rig.fc.set(heading_deg=45.0)
     rig.send("turn", deg=45, cmdId="t")
-    assert rig.fc.calls[-1] == ("set_heading", (90.0,))
+    assert rig.fc.calls[-1] == ("set_heading", (90.0, True))
     rig.fc.set(heading_deg=80.0)
     rig.tick()
     assert rig.take() == [("turn", "start")]
@@ -235,8 +235,68 @@ def test_turn_rotates_relative_to_the_heading_and_finishes_within_two_degrees(ri
 def test_turn_wraps_past_north(rig: Rig) -> None:
     rig.flying()
     rig.fc.set(heading_deg=350.0)
-    rig.send("turn", deg=-720 + 20)
-    assert rig.fc.calls[-1] == ("set_heading", (pytest.approx(10.0),))
+    rig.send("turn", deg=40)
+    assert rig.fc.calls[-1] == ("set_heading", (pytest.approx(30.0), True))
+
+
+def headings_sent(rig: Rig) -> list[float]:
+    return [round(args[0], 6) for name, args in rig.fc.calls if name == "set_heading"]
+
+
+def turn_through(rig: Rig, start_deg: float, by_deg: float, step_deg: float = 5.0) -> list[tuple[str, str]]:
+    """Rotate the fake vehicle by ``by_deg`` from ``start_deg`` in small steps, ticking as it goes;
+    returns the statuses before the last step (which must be the turn's finish)."""
+    rotated = 0.0
+    while abs(rotated) < abs(by_deg) - 1e-9:
+        rotated += math.copysign(min(step_deg, abs(by_deg) - abs(rotated)), by_deg)
+        rig.fc.set(heading_deg=geo.normalize_deg(start_deg + rotated))
+        rig.tick()
+        if abs(rotated) < abs(by_deg) - 2.5:
+            assert ("turn", "finish") not in rig.states(), f"finished after {rotated} of {by_deg} deg"
+    return rig.take()
+
+
+@pytest.mark.parametrize(
+    ("by_deg", "expected"),
+    [
+        (270, [90.0, 180.0, 270.0]),
+        (-270, [270.0, 180.0, 90.0]),
+        (720, [120.0, 240.0, 0.0, 120.0, 240.0, 0.0]),
+        (100, [100.0]),
+    ],
+)
+def test_a_turn_goes_the_asked_way_in_steps_the_autopilot_cannot_shortcut(rig: Rig, by_deg, expected) -> None:
+    rig.flying()
+    rig.fc.set(heading_deg=0.0)
+    rig.send("turn", deg=by_deg)
+    assert headings_sent(rig) == [expected[0]]
+    assert all(args[1] is (by_deg > 0) for name, args in rig.fc.calls if name == "set_heading")
+    statuses = turn_through(rig, 0.0, by_deg)
+    assert headings_sent(rig) == expected
+    assert statuses[-1] == ("turn", "finish")
+
+
+def test_a_full_turn_does_not_finish_where_it_starts(rig: Rig) -> None:
+    rig.flying()
+    rig.fc.set(heading_deg=30.0)
+    rig.send("turn", deg=360)
+    rig.tick()
+    rig.tick()
+    assert rig.take() == [("turn", "start")]
+    assert turn_through(rig, 30.0, 360)[-1] == ("turn", "finish")
+
+
+def test_a_refused_turn_step_ends_the_turn_with_the_reason(rig: Rig) -> None:
+    rig.flying()
+    rig.fc.set(heading_deg=0.0)
+    rig.send("turn", deg=270)
+    rig.take()
+    rig.fc.reject["set_heading"] = "denied by autopilot (MAV_RESULT_FAILED)"
+    rig.fc.set(heading_deg=80.0)
+    rig.tick()
+    assert rig.take() == [("turn", "cancel")]
+    assert "turn step refused: denied" in rig.last()["reason"]
+    assert rig.core.running is None
 
 
 def test_cancel_holds_cancels_the_running_command_and_succeeds(rig: Rig) -> None:
