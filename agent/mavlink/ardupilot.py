@@ -49,6 +49,7 @@ class ArduPilotDriver(MavlinkDriver):
         (mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT, 2.0),
         (mavlink.MAVLINK_MSG_ID_VFR_HUD, 2.0),
         (mavlink.MAVLINK_MSG_ID_HOME_POSITION, 1.0),
+        (mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, 1.0),
     )
 
     def __init__(self, link: MavLink, *, setpoint_rate_hz: float = 10.0, **options: Any):

@@ -8,11 +8,11 @@ autopilot's own way of doing each operation. Guards run first so a refusal names
 from __future__ import annotations
 
 import logging
-import math
 import threading
 import time
 from typing import Any
 
+from agent import geo
 from agent.mavlink.connection import mavutil
 from agent.mavlink.driver import (
     CommandRejected,
@@ -23,7 +23,7 @@ from agent.mavlink.driver import (
     TextListener,
 )
 from agent.mavlink.link import MavLink, mav_result_name
-from agent.mavlink.setpoints import LocalTarget, encode_setpoint, hold_setpoint
+from agent.mavlink.setpoints import LocalTarget, encode_setpoint, hold_setpoint, is_hold, shift_position
 from agent.mavlink.vehicle import GlobalPosition, VehicleState
 
 log = logging.getLogger(__name__)
@@ -35,16 +35,6 @@ ARM_REASON_PREFIXES = ("PreArm:", "Arm:", "Preflight Fail", "Arming denied", "Ar
 _REASON_GRACE_S = 0.3
 #: Heartbeats but no position for this long means the streams need asking for again.
 STREAM_STALE_S = 3.0
-
-_EARTH_RADIUS_M = 6_371_000.0
-
-
-def flat_earth_ned(origin: GlobalPosition, here: GlobalPosition) -> tuple[float, float, float]:
-    """``here`` in metres north/east/down of ``origin``: good enough for a hold point near home."""
-    north = math.radians(here.lat_deg - origin.lat_deg) * _EARTH_RADIUS_M
-    east_rad = math.radians(here.lon_deg - origin.lon_deg) * math.cos(math.radians(origin.lat_deg))
-    east = east_rad * _EARTH_RADIUS_M
-    return north, east, origin.alt_amsl_m - here.alt_amsl_m
 
 
 class SetpointStreamer:
@@ -297,15 +287,32 @@ class MavlinkDriver(FlightController):
     # --- offboard ----------------------------------------------------------------------------------
     def local_position(self, state: VehicleState) -> tuple[float, float, float] | None:
         """Where the vehicle is in the autopilot's local NED frame, for "hold" setpoints."""
-        if self.link.decoder.local_ned_m is not None:
-            return self.link.decoder.local_ned_m
-        if state.home is not None and state.position is not None:
-            return flat_earth_ned(state.home, state.position)
+        decoder = self.link.decoder
+        if decoder.local_ned_m is not None:
+            return decoder.local_ned_m
+        if decoder.local_origin is not None and state.position is not None:
+            return geo.ned_between(decoder.local_origin, state.position)
         return None
 
+    def home_in_local_frame(self, operation: str, state: VehicleState) -> tuple[float, float, float]:
+        """Home in metres north/east/down of the autopilot's local origin.
+
+        Both autopilots measure LOCAL_NED from the estimator's origin (GPS_GLOBAL_ORIGIN), set
+        where it first had a position, not from home, which moves to wherever the vehicle is armed.
+        """
+        origin = self.link.decoder.local_origin
+        if origin is None:
+            raise CommandRejected(
+                operation, "the autopilot's local origin (GPS_GLOBAL_ORIGIN) is not known yet"
+            )
+        return geo.ned_between(origin, self.home_of(operation, state))
+
     def build_setpoint(self, operation: str, sp: Setpoint) -> Any:
-        """A ``time_boot_ms -> message`` builder for the streamer; CommandRejected when ``sp`` is unusable."""
+        """A ``time_boot_ms -> message`` builder for the streamer; CommandRejected when ``sp`` is unusable.
+        A position setpoint's axes are metres from home; they are sent from the local origin."""
         state = self.link.state()
+        if sp.kind == "position_ned" and not is_hold(sp):
+            sp = shift_position(sp, self.home_in_local_frame(operation, state))
         try:
             here = self.local_position(state)
             target = encode_setpoint(sp, local_ned_m=here, heading_deg=state.heading_deg)

@@ -97,6 +97,8 @@ class StateDecoder:
         #: kept for offboard "hold" setpoints; not part of the snapshot.
         self.attitude_rad: tuple[float, float, float] | None = None
         self.local_ned_m: tuple[float, float, float] | None = None
+        #: GPS_GLOBAL_ORIGIN: where the autopilot's local NED frame is measured from.
+        self.local_origin: GlobalPosition | None = None
         # The reader thread updates, drivers refresh the mode name: one writer at a time.
         self._lock = threading.RLock()
 
@@ -118,9 +120,11 @@ class StateDecoder:
             return self._state
 
     def forget_home(self) -> VehicleState:
-        """After a reboot the old home is stale until the autopilot sends a new one; the reboot
-        also starts a new link session."""
+        """After a reboot the old home and local origin are stale until the autopilot sends new
+        ones; the reboot also starts a new link session."""
         with self._lock:
+            self.local_origin = None
+            self.local_ned_m = None
             state = replace(self._state, home=None, link_sessions=self._state.link_sessions + 1)
             self._state = self._with_health(state)
             return self._state
@@ -220,6 +224,10 @@ class StateDecoder:
         self.local_ned_m = (msg.x, msg.y, msg.z)
         return state
 
+    def _gps_global_origin(self, msg: Any, state: VehicleState) -> VehicleState:
+        self.local_origin = GlobalPosition(msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0)
+        return state
+
     def _home_position(self, msg: Any, state: VehicleState) -> VehicleState:
         home = GlobalPosition(msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0)
         return self._with_health(replace(state, home=home))
@@ -241,6 +249,7 @@ class StateDecoder:
         "ATTITUDE": _attitude,
         "LOCAL_POSITION_NED": _local_position_ned,
         "HOME_POSITION": _home_position,
+        "GPS_GLOBAL_ORIGIN": _gps_global_origin,
         "EXTENDED_SYS_STATE": _extended_sys_state,
         "EKF_STATUS_REPORT": _ekf_status_report,
     }

@@ -41,6 +41,7 @@ class Px4Driver(MavlinkDriver):
         (mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, 2.0),
         (mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 2.0),
         (mavlink.MAVLINK_MSG_ID_HOME_POSITION, 1.0),
+        (mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, 1.0),
     )
 
     def __init__(self, link: MavLink, *, setpoint_rate_hz: float = 20.0, **options: Any):

@@ -9,7 +9,7 @@ setpoint is given, so the streamed target does not creep with the vehicle.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from agent.mavlink.driver import Setpoint
 
@@ -125,3 +125,19 @@ def encode_setpoint(
 def hold_setpoint() -> Setpoint:
     """ "Stay here": a position setpoint whose every axis holds where the vehicle is."""
     return Setpoint(kind="position_ned")
+
+
+def is_hold(sp: Setpoint) -> bool:
+    """A position setpoint with no axis given: it holds where the vehicle is."""
+    return sp.north_m is None and sp.east_m is None and sp.down_m is None
+
+
+def shift_position(sp: Setpoint, by_ned_m: tuple[float, float, float]) -> Setpoint:
+    """``sp`` with each given position axis moved by ``by_ned_m`` (omitted axes stay omitted)."""
+    north, east, down = by_ned_m
+    return replace(
+        sp,
+        north_m=None if sp.north_m is None else sp.north_m + north,
+        east_m=None if sp.east_m is None else sp.east_m + east,
+        down_m=None if sp.down_m is None else sp.down_m + down,
+    )

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from agent.mavlink.base import flat_earth_ned
+from agent import geo
 from agent.mavlink.driver import FlightController
 from agent.mavlink.vehicle import GlobalPosition, VehicleState
 from tests.support.fleet import Simulator
@@ -70,7 +70,7 @@ def offset(origin: GlobalPosition, north_m: float, east_m: float, up_m: float) -
 
 
 def distance_m(a: GlobalPosition, b: GlobalPosition) -> float:
-    north, east, down = flat_earth_ned(a, b)
+    north, east, down = geo.ned_between(a, b)
     return math.sqrt(north * north + east * east + down * down)
 
 

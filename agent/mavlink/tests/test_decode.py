@@ -218,11 +218,18 @@ def test_it_decodes_home_and_landed_state() -> None:
     assert names == ["unknown", "on_ground", "in_air", "taking_off", "landing", "unknown"]
 
 
-def test_a_reboot_forgets_home_until_a_new_one_arrives() -> None:
+def test_it_keeps_the_local_origin_apart_from_home() -> None:
+    decoder = StateDecoder("ardupilot")
+    feed(decoder, home(12.0), ENC.gps_global_origin_encode(473977000, 85455000, 8290, 0))
+    assert decoder.local_origin == GlobalPosition(47.3977, 8.5455, 8.29)
+    assert decoder.state.home == GlobalPosition(47.397742, 8.545594, 12.0)
+
+
+def test_a_reboot_forgets_home_and_the_local_origin_until_new_ones_arrive() -> None:
     decoder = StateDecoder("px4")
-    feed(decoder, sys_status(), gps(3), home())
+    feed(decoder, sys_status(), gps(3), home(), ENC.gps_global_origin_encode(473977000, 85455000, 8290, 0))
     state = decoder.forget_home()
-    assert state.home is None
+    assert state.home is None and decoder.local_origin is None
     assert "homePos" in state.health_failures
 
 

@@ -6,15 +6,16 @@ import math
 
 import pytest
 
-from agent.mavlink.base import flat_earth_ned
 from agent.mavlink.driver import Setpoint
 from agent.mavlink.setpoints import (
     AttitudeTarget,
     LocalTarget,
     encode_setpoint,
+    hold_setpoint,
+    is_hold,
     quaternion_from_euler,
+    shift_position,
 )
-from agent.mavlink.vehicle import GlobalPosition
 
 
 def encode(sp: Setpoint, here=(1.0, 2.0, -10.0), heading=90.0):
@@ -79,9 +80,8 @@ def test_the_identity_quaternion_is_level_and_north() -> None:
     assert quaternion_from_euler(0, 0, 0) == (1.0, 0.0, 0.0, 0.0)
 
 
-def test_flat_earth_offsets_are_metres_north_east_down() -> None:
-    home = GlobalPosition(47.0, 8.0, 400.0)
-    north, east, down = flat_earth_ned(home, GlobalPosition(47.0001, 8.0001, 410.0))
-    assert north == pytest.approx(11.12, abs=0.01)
-    assert east == pytest.approx(7.58, abs=0.01)
-    assert down == pytest.approx(-10.0)
+def test_a_position_setpoint_moves_by_an_offset_on_its_given_axes_only() -> None:
+    sp = Setpoint("position_ned", north_m=5.0, down_m=-3.0, yaw_deg=10.0)
+    moved = shift_position(sp, (20.0, -4.0, 0.5))
+    assert (moved.north_m, moved.east_m, moved.down_m, moved.yaw_deg) == (25.0, None, -2.5, 10.0)
+    assert is_hold(hold_setpoint()) and not is_hold(sp)

@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from agent.mavlink.base import flat_earth_ned
+from agent import geo
 from agent.mavlink.driver import CommandRejected, GlobalTarget, Setpoint
 from agent.mavlink.tests.simulator import (
     SPEEDUP,
@@ -53,12 +53,12 @@ def test_it_flies_takeoff_goto_heading_hold_offboard_and_land(flight) -> None:
     fc.hold()
     assert wait_for(fc.state, lambda s: s.flight_mode == "hold", 5.0, "hold").armed
 
-    start_east = flat_earth_ned(home, fc.state().position)[1]
+    start_east = geo.ned_between(home, fc.state().position)[1]
     fc.start_offboard(Setpoint("velocity_ned", east_mps=2.0))
     wait_for(fc.state, lambda s: s.flight_mode == "offboard", 5.0, "offboard mode")
     wait_for(
         fc.state,
-        lambda s: flat_earth_ned(home, s.position)[1] > start_east + 4.0,
+        lambda s: geo.ned_between(home, s.position)[1] > start_east + 4.0,
         15.0,
         "moving east under offboard velocity",
     )
