@@ -13,6 +13,8 @@ from tests.support.fleet import distance_m, flying_stack
 
 ACCEPTANCE_M = 0.5
 DRONE = "drone01"
+#: How exactly a relative move's target follows from the previous one (rounding of lat/lon only).
+EXACT_M = 0.05
 
 pytestmark = pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
 
@@ -48,13 +50,18 @@ def test_first_flight_of_example_29(tmp_path, autopilot):
         probe.wait_state(takeoff, "finish", 60)
         assert sim.truth()["relative_alt"] == pytest.approx(3.0, abs=ACCEPTANCE_M)
 
+        # Each relative move starts from the previous target, once reached, not from wherever the
+        # drone was within the acceptance radius of it: the heights are 3, 6 and 9 m exactly.
         first = fly_move(probe, sim, y=10)
-        assert distance_m(home["lat"], home["lon"], first["lat"], first["lon"]) == pytest.approx(10, abs=1)
+        assert distance_m(home["lat"], home["lon"], first["lat"], first["lon"]) == pytest.approx(
+            10, abs=EXACT_M
+        )
+        assert first["alt"] - home["alt_amsl"] == pytest.approx(3, abs=EXACT_M)
         second = fly_move(probe, sim, x=20, z=3)
         assert distance_m(first["lat"], first["lon"], second["lat"], second["lon"]) == pytest.approx(
-            20, abs=1
+            20, abs=EXACT_M
         )
-        assert second["alt"] - first["alt"] == pytest.approx(3, abs=0.1)
+        assert second["alt"] - home["alt_amsl"] == pytest.approx(6, abs=EXACT_M)
         heading_before = sim.truth()["heading"]
 
         turn = probe.send(DRONE, "turn", deg=180)
@@ -65,10 +72,9 @@ def test_first_flight_of_example_29(tmp_path, autopilot):
 
         third = fly_move(probe, sim, x=20, z=3)
         # Facing the other way, "right" is where we came from: back above the first waypoint, 3 m up.
-        # Each move is relative to where the drone really was: the first and the second arrival each
-        # ended within ACCEPTANCE_M of their targets, and the drone hovered through the turn meanwhile.
         back = distance_m(first["lat"], first["lon"], third["lat"], third["lon"])
-        assert back == pytest.approx(0, abs=2 * ACCEPTANCE_M + 0.25)
+        assert back == pytest.approx(0, abs=EXACT_M)
+        assert third["alt"] - home["alt_amsl"] == pytest.approx(9, abs=EXACT_M)
 
         ret = probe.send(DRONE, "return", alt=15)
         assert probe.wait_state(ret, "start", 10)["altitude"] == pytest.approx(15.0)

@@ -26,11 +26,17 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
-from agent import geo
 from agent.config import AgentConfig
 from agent.control import commands as c
 from agent.control.link import GroundLink
 from agent.control.status import command_status, log_line, system_status
+from agent.control.targets import (
+    Reference,
+    TargetError,
+    goto_target,
+    position_ned_reference,
+    takeoff_reference,
+)
 from agent.control.tracker import (
     Tracked,
     climbed_enough_for_queued,
@@ -40,15 +46,13 @@ from agent.control.tracker import (
     turn_steps,
 )
 from agent.mavlink.driver import CommandRejected, DriverError, FlightController, GlobalTarget, NotConnected
-from agent.mavlink.vehicle import GlobalPosition, VehicleState
+from agent.mavlink.vehicle import VehicleState
 from agent.protocol import ProtocolError, decode, loads, validate_command
 from agent.protocol.schemas import CMD_ID, MAX_MESSAGE_BYTES
 
 log = logging.getLogger("agent.control")
 
 DISCONNECTED = "flight controller disconnected"
-#: Below this horizontal distance "face the target" keeps the heading: the bearing is noise.
-FACE_TARGET_MIN_DISTANCE_M = 1.0
 
 #: How late a mode change the agent asked for may show up in the snapshots, seconds.
 MODE_LAG_GRACE_S = 3.0
@@ -86,6 +90,9 @@ class CommandCore:
         self._in_manual = False
         #: Monotonic time the agent last asked for each mode (see _requested_lately).
         self._requested_at: dict[str, float] = {}
+        #: The target and heading of the last command that finished, while the drone still holds
+        #: them: relative commands start from here (see agent/control/targets.py).
+        self._reference: Reference | None = None
 
     # ------------------------------------------------------------------ inputs
 
@@ -173,7 +180,9 @@ class CommandCore:
             return
         if isinstance(cmd, c.Takeoff):
             if self._call(cmd, self.fc.takeoff, cmd.relative_alt_m):
-                self._replace_running(Tracked(cmd, target_relative_alt_m=cmd.relative_alt_m), "other")
+                reference = takeoff_reference(state, self._reference, cmd.relative_alt_m)
+                tracked = Tracked(cmd, target_relative_alt_m=cmd.relative_alt_m, reference=reference)
+                self._replace_running(tracked, "other")
                 self._status(cmd, "start", altitude=cmd.relative_alt_m)
         elif isinstance(cmd, c.Land):
             if self._call(cmd, self.fc.land):
@@ -239,45 +248,28 @@ class CommandCore:
         self._start_goto(cmd, state)
 
     def _start_goto(self, cmd: c.Goto | c.Move, state: VehicleState) -> None:
-        """Fly a goto or move. A target below the home altitude is refused: it would fly the drone
-        into the ground near home (AMSL altitudes are easy to confuse with relative ones)."""
-        position = state.position
-        if position is None:
-            self._fail(cmd, "no position fix")
-            return
-        heading = state.heading_deg
-        if isinstance(cmd, c.Goto):
-            alt = position.alt_amsl_m if cmd.alt_amsl_m is None else cmd.alt_amsl_m
-            target = GlobalPosition(cmd.lat_deg, cmd.lon_deg, alt)
-            yaw = heading if cmd.yaw_deg is None else geo.normalize_deg(cmd.yaw_deg)
-            if cmd.face_target:
-                distance = geo.haversine_m(position.lat_deg, position.lon_deg, cmd.lat_deg, cmd.lon_deg)
-                if distance >= FACE_TARGET_MIN_DISTANCE_M:
-                    yaw = geo.bearing_deg(position.lat_deg, position.lon_deg, cmd.lat_deg, cmd.lon_deg)
-        else:
-            north, east = geo.body_to_ned(cmd.right_m, cmd.forward_m, heading)
-            target = geo.offset_ned(position, north, east, -cmd.up_m)
-            yaw = heading
-        home = state.home
-        if home is not None and target.alt_amsl_m < home.alt_amsl_m:
-            self._fail(
-                cmd,
-                f"target altitude {target.alt_amsl_m:.2f}m AMSL is below the home altitude "
-                f"{home.alt_amsl_m:.2f}m AMSL",
-            )
+        """Fly a goto or move (refused when it cannot be aimed, see targets.goto_target)."""
+        try:
+            target, yaw = goto_target(cmd, state, self._reference)
+        except TargetError as exc:
+            self._fail(cmd, str(exc))
             return
         goal = GlobalTarget(target.lat_deg, target.lon_deg, target.alt_amsl_m, yaw, cmd.speed_mps)
         if self._call(cmd, self.fc.goto, goal):
-            tracked = Tracked(cmd, target=target)
+            tracked = Tracked(cmd, target=target, reference=Reference(target, yaw))
             self._replace_running(tracked, "other")
             self._status(cmd, "start", coords=tracked.coords)
 
     def _start_turn(self, cmd: c.Turn, state: VehicleState) -> None:
         """Turn by ``cmd.by_deg`` in steps the autopilot cannot take the short way round."""
-        steps = turn_steps(state.heading_deg, cmd.by_deg)
+        reference = self._reference
+        start = state.heading_deg if reference is None else reference.heading_deg
+        steps = turn_steps(start, cmd.by_deg)
         if self._call(cmd, self.fc.set_heading, steps[0], cmd.by_deg >= 0):
             self._drop_queued()
-            self._replace_running(Tracked(cmd, target_heading_deg=steps[-1], turn_steps=steps), "other")
+            held = Reference(None if reference is None else reference.position, steps[-1])
+            tracked = Tracked(cmd, target_heading_deg=steps[-1], turn_steps=steps, reference=held)
+            self._replace_running(tracked, "other")
             self._status(cmd, "start")
 
     def _advance_turn(self, running: Tracked, state: VehicleState) -> None:
@@ -302,17 +294,9 @@ class CommandCore:
         if not self._call(cmd, call, cmd.setpoint):
             return
         tracked = Tracked(cmd)
-        sp = cmd.setpoint
-        if sp.kind == "position_ned" and state.home is not None:
-            # Position setpoints are relative to home; unset axes stay where the drone is.
-            now = state.position or state.home
-            north, east, down = geo.ned_between(state.home, now)
-            tracked.target = geo.offset_ned(
-                state.home,
-                north if sp.north_m is None else sp.north_m,
-                east if sp.east_m is None else sp.east_m,
-                down if sp.down_m is None else sp.down_m,
-            )
+        if cmd.setpoint.kind == "position_ned":
+            tracked.reference = position_ned_reference(cmd.setpoint, state)
+            tracked.target = None if tracked.reference is None else tracked.reference.position
         self._drop_queued()
         self._replace_running(tracked, "offboard")
         self._status(cmd, "start", coords=tracked.coords)
@@ -329,9 +313,11 @@ class CommandCore:
     # ------------------------------------------------------------------ running command
 
     def _replace_running(self, tracked: Tracked | None, expected: str) -> None:
-        """The flight controller accepted a new command: the old one is over."""
+        """The flight controller accepted a new command: the old one is over, and so is what the
+        drone held (the new command's own reference applies once it finishes)."""
         self._end_running()
         self.running = tracked
+        self._reference = None
         self._set_expected(expected)
 
     def _set_expected(self, expected: str | None) -> None:
@@ -355,6 +341,7 @@ class CommandCore:
     def _finish_running(self) -> None:
         if self.running is not None:
             running, self.running = self.running, None
+            self._reference = running.reference
             self._status(running.command, "finish", target=running)
 
     def _drop_queued(self, reason: str | None = None) -> None:
@@ -363,9 +350,11 @@ class CommandCore:
             self._status(queued, "cancel", reason=reason)
 
     def _interrupt(self, reason: str) -> None:
-        """An event the agent did not ask for ended whatever was running or queued."""
+        """An event the agent did not ask for ended whatever was running or queued, and whatever
+        the drone held."""
         self._drop_queued(reason)
         self._end_running(reason)
+        self._reference = None
 
     # ------------------------------------------------------------------ tracker
 
@@ -394,11 +383,13 @@ class CommandCore:
 
     def _reset_expectations(self) -> None:
         self._set_expected(None)
+        self._reference = None
         self._disarm_requested = False
         self._in_manual = False
 
     def _system_events(self, prev: VehicleState, state: VehicleState) -> None:
         if prev.armed and not state.armed:
+            self._reference = None
             if not self._disarm_requested:
                 self._system("disarm")
             self._disarm_requested = False

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from agent import geo
 from agent.control.commands import OFFBOARD_WITH_TARGET, Command, OffboardSetpoint
+from agent.control.targets import Reference
 from agent.mavlink.vehicle import GlobalPosition, VehicleState
 
 #: A turn is done when the heading is this close to its target, degrees.
@@ -47,6 +48,8 @@ class Tracked:
     #: the autopilot was last sent.
     turn_steps: tuple[float, ...] = field(default_factory=tuple)
     turn_step: int = 0
+    #: What the drone holds once this command finished: where later relative commands start.
+    reference: Reference | None = None
     #: land/return: monotonic time the vehicle was first seen on the ground, armed.
     on_ground_since_s: float | None = None
 

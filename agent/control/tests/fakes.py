@@ -192,8 +192,9 @@ class Rig:
         """The latest status, taken or not."""
         return (self.history + self.published)[-1]
 
-    def flying(self, relative_alt_m: float = 3.0) -> None:
-        """Armed and hovering at ``relative_alt_m`` after a finished takeoff."""
+    def flying(self, relative_alt_m: float = 3.0, heading_deg: float = 0.0) -> None:
+        """Armed and hovering at ``relative_alt_m``, facing ``heading_deg``, after a finished takeoff."""
+        self.fc.set(heading_deg=heading_deg)
         self.send("arm")
         self.send("takeoff", alt=relative_alt_m)
         self.fc.climb(relative_alt_m)

@@ -152,8 +152,7 @@ def _pos(target: GlobalTarget) -> GlobalPosition:
 
 
 def test_goto_without_alt_keeps_the_altitude_and_without_yaw_keeps_the_heading(rig: Rig) -> None:
-    rig.flying(5.0)
-    rig.fc.set(heading_deg=123.0)
+    rig.flying(5.0, heading_deg=123.0)
     rig.send("goto", lat=40.6340, lon=-8.6605)
     target: GlobalTarget = rig.fc.calls[-1][1][0]
     assert target.alt_amsl_m == pytest.approx(HOME.alt_amsl_m + 5.0)
@@ -193,8 +192,7 @@ def test_a_new_goto_cancels_the_running_goto(rig: Rig) -> None:
 
 
 def test_move_goes_right_forward_and_up_relative_to_the_heading(rig: Rig) -> None:
-    rig.flying()
-    rig.fc.set(heading_deg=90.0)  # facing East: forward is East, right is South
+    rig.flying(heading_deg=90.0)  # facing East: forward is East, right is South
     start = rig.fc.state().position
     assert start is not None
     rig.send("move", x=20, y=10, z=3, cmdId="m")
@@ -220,8 +218,7 @@ def test_move_below_home_is_refused(rig: Rig) -> None:
 
 
 def test_turn_rotates_relative_to_the_heading_and_finishes_within_two_degrees(rig: Rig) -> None:
-    rig.flying()
-    rig.fc.set(heading_deg=45.0)
+    rig.flying(heading_deg=45.0)
     rig.send("turn", deg=45, cmdId="t")
     assert rig.fc.calls[-1] == ("set_heading", (90.0, True))
     rig.fc.set(heading_deg=80.0)
@@ -233,8 +230,7 @@ def test_turn_rotates_relative_to_the_heading_and_finishes_within_two_degrees(ri
 
 
 def test_turn_wraps_past_north(rig: Rig) -> None:
-    rig.flying()
-    rig.fc.set(heading_deg=350.0)
+    rig.flying(heading_deg=350.0)
     rig.send("turn", deg=40)
     assert rig.fc.calls[-1] == ("set_heading", (pytest.approx(30.0), True))
 
@@ -266,8 +262,7 @@ def turn_through(rig: Rig, start_deg: float, by_deg: float, step_deg: float = 5.
     ],
 )
 def test_a_turn_goes_the_asked_way_in_steps_the_autopilot_cannot_shortcut(rig: Rig, by_deg, expected) -> None:
-    rig.flying()
-    rig.fc.set(heading_deg=0.0)
+    rig.flying(heading_deg=0.0)
     rig.send("turn", deg=by_deg)
     assert headings_sent(rig) == [expected[0]]
     assert all(args[1] is (by_deg > 0) for name, args in rig.fc.calls if name == "set_heading")
@@ -277,8 +272,7 @@ def test_a_turn_goes_the_asked_way_in_steps_the_autopilot_cannot_shortcut(rig: R
 
 
 def test_a_full_turn_does_not_finish_where_it_starts(rig: Rig) -> None:
-    rig.flying()
-    rig.fc.set(heading_deg=30.0)
+    rig.flying(heading_deg=30.0)
     rig.send("turn", deg=360)
     rig.tick()
     rig.tick()
@@ -287,8 +281,7 @@ def test_a_full_turn_does_not_finish_where_it_starts(rig: Rig) -> None:
 
 
 def test_a_refused_turn_step_ends_the_turn_with_the_reason(rig: Rig) -> None:
-    rig.flying()
-    rig.fc.set(heading_deg=0.0)
+    rig.flying(heading_deg=0.0)
     rig.send("turn", deg=270)
     rig.take()
     rig.fc.reject["set_heading"] = "denied by autopilot (MAV_RESULT_FAILED)"
@@ -428,3 +421,57 @@ def test_speed_is_the_configured_maximum_when_omitted() -> None:
     rig.send("move", y=10)
     assert rig.fc.calls[-1][1][0].speed_mps == 2.5
     assert not math.isnan(rig.fc.calls[-1][1][0].lat_deg)
+
+
+def test_a_move_after_a_takeoff_starts_at_the_takeoff_altitude_not_where_the_climb_finished(rig: Rig) -> None:
+    rig.send("arm")
+    rig.send("takeoff", alt=3)
+    rig.fc.climb(2.55)  # within the 0.5 m acceptance radius: the takeoff finishes here
+    rig.tick()
+    assert rig.take()[-1] == ("takeoff", "finish")
+    rig.send("move", y=10)
+    target: GlobalTarget = rig.fc.calls[-1][1][0]
+    assert target.alt_amsl_m == pytest.approx(HOME.alt_amsl_m + 3.0)
+
+
+def test_relative_moves_start_from_the_last_target_reached_so_errors_do_not_add_up(rig: Rig) -> None:
+    rig.flying(3.0, heading_deg=90.0)
+    targets = []
+    for _ in range(3):
+        rig.send("move", y=10, z=3)
+        target: GlobalTarget = rig.fc.calls[-1][1][0]
+        targets.append(_pos(target))
+        # The drone arrives 0.4 m short and 0.4 m low, within the acceptance radius, facing 88.5.
+        rig.fc.fly_to(geo.offset_ned(_pos(target), 0.0, -0.3, 0.25))
+        rig.fc.set(heading_deg=88.5)
+        rig.tick()
+        assert rig.take()[-1] == ("move", "finish")
+    start = targets[0]
+    for i, target in enumerate(targets[1:], start=1):
+        north, east, down = geo.ned_between(start, target)
+        assert (north, east, down) == (
+            pytest.approx(0, abs=0.01),
+            pytest.approx(10 * i, abs=0.01),
+            pytest.approx(-3 * i, abs=0.01),
+        )
+
+
+def test_a_turn_after_a_turn_starts_from_the_heading_asked_for(rig: Rig) -> None:
+    rig.flying(heading_deg=0.0)
+    rig.send("turn", deg=90)
+    rig.fc.set(heading_deg=88.5)
+    rig.tick()
+    assert rig.take()[-2:] == [("turn", "start"), ("turn", "finish")]
+    rig.send("turn", deg=90)
+    assert rig.fc.calls[-1] == ("set_heading", (180.0, True))
+
+
+def test_after_a_cancel_a_move_starts_where_the_drone_is(rig: Rig) -> None:
+    rig.flying(3.0)
+    rig.send("move", y=50)
+    rig.fc.fly_to(rig.offset(20.0, 0.0))  # stopped on the way
+    rig.send("cancel")
+    rig.send("move", y=10)
+    target: GlobalTarget = rig.fc.calls[-1][1][0]
+    north, _east, _down = geo.ned_between(rig.fc.state().position, _pos(target))
+    assert north == pytest.approx(10, abs=0.01)
