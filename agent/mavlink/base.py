@@ -275,14 +275,24 @@ class MavlinkDriver(FlightController):
                     self.link.ack_timeout_s,
                 )
             return
-        reason = self.link.latest_text(ARM_REASON_PREFIXES, sent_s - 1.0)
-        if reason is None:
+        reasons = self.refusal_reasons(operation, sent_s)
+        raise CommandRejected(
+            operation, "; ".join(reasons) or f"denied by autopilot ({mav_result_name(result)})"
+        )
+
+    def refusal_reasons(self, operation: str, sent_s: float) -> list[str]:
+        """Why the autopilot refused ``operation`` sent at ``sent_s``: every reason STATUSTEXT from
+        a second before it (periodic pre-arm reports count) and, when none came with the answer, the
+        first to follow within a short grace."""
+        since_s = sent_s - 1.0
+        reasons = self.link.texts_since(ARM_REASON_PREFIXES, since_s)
+        if not reasons:
             self.link.wait_for(
                 lambda m: m.get_type() == "STATUSTEXT" and str(m.text).startswith(ARM_REASON_PREFIXES),
                 _REASON_GRACE_S,
             )
-            reason = self.link.latest_text(ARM_REASON_PREFIXES, sent_s - 1.0)
-        raise CommandRejected(operation, reason or f"denied by autopilot ({mav_result_name(result)})")
+            reasons = self.link.texts_since(ARM_REASON_PREFIXES, since_s)
+        return reasons
 
     # --- offboard ----------------------------------------------------------------------------------
     def local_position(self, state: VehicleState) -> tuple[float, float, float] | None:

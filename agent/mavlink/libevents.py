@@ -1,9 +1,9 @@
 """MAVLink's events protocol (libevents) where pymavlink's dialects lack it.
 
 PX4 (v1.14 and later) reports arming refusals and its health and arming checks as EVENT messages
-(id 410) instead of STATUSTEXT. pymavlink 2.4 has no definition of EVENT, so it would hand the
-frames over undecoded, without CRC check and without their source; :func:`register` adds the
-message to the dialect so it is checked and decoded like any other, and :class:`EventMessage`
+(id 410) instead of STATUSTEXT. pymavlink 2.4's dialects have no definition of EVENT, so they would
+hand the frames over undecoded, without CRC check and without their source; :func:`register` adds
+the message to a dialect so it is checked and decoded like any other, and :func:`event_message`
 also encodes one (the simulator's PX4 sends them).
 
 The layout is MAVLink's common definition: on the wire ``id`` (uint32), ``event_time_boot_ms``
@@ -18,8 +18,8 @@ firmware's event metadata file.
 from __future__ import annotations
 
 import struct
-
-from pymavlink.dialects.v20 import ardupilotmega as dialect
+from types import ModuleType
+from typing import Any
 
 MAVLINK_MSG_ID_EVENT = 410
 EVENT_CRC_EXTRA = 160
@@ -67,8 +67,9 @@ def log_levels(external: int, internal: int | None = None) -> int:
     return ((external if internal is None else internal) << 4) | external
 
 
-class EventMessage(dialect.MAVLink_message):
-    """EVENT (410), shaped like the classes pymavlink generates from a definition."""
+class EventMessage:
+    """EVENT (410)'s fields and encoding, shaped like the classes pymavlink generates from a
+    definition; :func:`message_class` combines it with a dialect's message base class."""
 
     id = MAVLINK_MSG_ID_EVENT
     msgname = "EVENT"
@@ -114,7 +115,7 @@ class EventMessage(dialect.MAVLink_message):
         log_levels: int,
         arguments: bytes = b"",
     ):
-        dialect.MAVLink_message.__init__(self, EventMessage.id, EventMessage.msgname)
+        super().__init__(EventMessage.id, EventMessage.msgname)  # the dialect's MAVLink_message
         self._fieldnames = EventMessage.fieldnames
         self._instance_field = EventMessage.instance_field
         self._instance_offset = EventMessage.instance_offset
@@ -132,7 +133,7 @@ class EventMessage(dialect.MAVLink_message):
         """The log level meant for the operator (0 emergency ... 8 protocol)."""
         return self.log_levels & 0x0F
 
-    def pack(self, mav: dialect.MAVLink, force_mavlink1: bool = False) -> bytes:
+    def pack(self, mav: Any, force_mavlink1: bool = False) -> bytes:
         payload = self.unpacker.pack(
             self.id,
             self.event_time_boot_ms,
@@ -142,9 +143,26 @@ class EventMessage(dialect.MAVLink_message):
             self.log_levels,
             self.arguments,
         )
-        return self._pack(mav, self.crc_extra, payload, force_mavlink1=force_mavlink1)
+        return self._pack(mav, self.crc_extra, payload, force_mavlink1=force_mavlink1)  # type: ignore[attr-defined]
 
 
-def register() -> None:
-    """Teach the pymavlink dialect to check and decode EVENT; idempotent."""
-    dialect.mavlink_map.setdefault(MAVLINK_MSG_ID_EVENT, EventMessage)
+_CLASSES: dict[str, type] = {}
+
+
+def message_class(dialect: ModuleType) -> type:
+    """EVENT as a message class of the pymavlink ``dialect`` module (one per dialect)."""
+    cls = _CLASSES.get(dialect.__name__)
+    if cls is None:
+        cls = type("MAVLink_event_message", (EventMessage, dialect.MAVLink_message), {})
+        _CLASSES[dialect.__name__] = cls
+    return cls
+
+
+def event_message(dialect: ModuleType, *fields: Any) -> EventMessage:
+    """An EVENT to send through ``dialect``'s encoder (fields in the definition's order)."""
+    return message_class(dialect)(*fields)
+
+
+def register(dialect: ModuleType) -> None:
+    """Teach the pymavlink ``dialect`` to check and decode EVENT; idempotent."""
+    dialect.mavlink_map.setdefault(MAVLINK_MSG_ID_EVENT, message_class(dialect))

@@ -304,14 +304,14 @@ class MavLink:
                     raise CommandRejected(operation, f"{name} stayed {echo.param_value:g} (asked {value:g})")
         raise CommandRejected(operation, f"{name} not confirmed within {timeout_s:g} s")
 
-    def latest_text(self, prefixes: tuple[str, ...], since_s: float) -> str | None:
-        """The newest STATUSTEXT since ``since_s`` starting with one of ``prefixes``."""
-        for stamp, _severity, text in reversed(self.recent_texts):
-            if stamp < since_s:
-                break
-            if text.startswith(prefixes):
-                return text
-        return None
+    def texts_since(self, prefixes: tuple[str, ...], since_s: float) -> list[str]:
+        """Every distinct STATUSTEXT since ``since_s`` starting with one of ``prefixes``, oldest
+        first (an autopilot sends several reasons for one refusal in the same instant)."""
+        texts: list[str] = []
+        for stamp, _severity, text in self.recent_texts:
+            if stamp >= since_s and text.startswith(prefixes) and text not in texts:
+                texts.append(text)
+        return texts
 
     # --- reader thread -----------------------------------------------------------------------------
     def _read_loop(self) -> None:

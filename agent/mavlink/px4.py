@@ -8,11 +8,16 @@ accepted and falls back on its own when they stop (COM_OF_LOSS_T).
 
 from __future__ import annotations
 
+import collections
+import contextlib
 import logging
 import math
+import queue
+import time
 from typing import Any
 
-from agent.mavlink.base import MavlinkDriver
+from agent.mavlink import libevents, px4_events
+from agent.mavlink.base import ARM_REASON_PREFIXES, MavlinkDriver
 from agent.mavlink.connection import mavutil
 from agent.mavlink.driver import CommandRejected, GlobalTarget
 from agent.mavlink.link import MavLink
@@ -45,8 +50,46 @@ class Px4Driver(MavlinkDriver):
     )
 
     def __init__(self, link: MavLink, *, setpoint_rate_hz: float = 20.0, **options: Any):
+        libevents.register(mavlink)  # before the first EVENT arrives
         super().__init__(link, setpoint_rate_hz=setpoint_rate_hz, **options)
         self._rtl_alt_m: float | None = None
+        #: Recent EVENTs (monotonic time of arrival, message): PX4's refusal reasons.
+        self._events: collections.deque[tuple[float, Any]] = collections.deque(maxlen=64)
+
+    def _on_message(self, msg: Any) -> None:
+        super()._on_message(msg)
+        if msg.get_type() == "EVENT" and msg.destination_system in (0, self.link.system_id):
+            self._events.append((time.monotonic(), msg))
+
+    def refusal_reasons(self, operation: str, sent_s: float) -> list[str]:
+        """PX4 v1.15 refuses with an EVENT, not a STATUSTEXT, and reports the failing checks only
+        when they change: ask for a fresh health and arming report (MAV_CMD_RUN_PREARM_CHECKS)
+        and word its events, after the refusal's own and any reason STATUSTEXT (older PX4)."""
+        texts = self.link.texts_since(ARM_REASON_PREFIXES, sent_s - 1.0)
+        events = [e for stamp, e in list(self._events) if stamp >= sent_s - 1.0]
+        if operation == "arm":
+            events += self._prearm_report()
+        reasons: list[str] = []
+        for text in [px4_events.describe(e) for e in events if px4_events.is_reason(e)] + texts:
+            # A check's STATUSTEXT says what its event says.
+            if text not in reasons and text.removeprefix("Preflight Fail: ") not in reasons:
+                reasons.append(text)
+        return reasons
+
+    def _prearm_report(self) -> list[Any]:
+        """The events of a health and arming report PX4 sends on request (empty if it sends none)."""
+        asked_s = time.monotonic()
+        with self.link.expect(lambda m: m.get_type() == "EVENT" and m.id == px4_events.REPORT_END) as ends:
+            try:
+                result = self.link.command("checks", mavlink.MAV_CMD_RUN_PREARM_CHECKS)
+            except CommandRejected as exc:
+                log.info("no health and arming report: %s", exc.reason)
+                return []
+            if result != mavlink.MAV_RESULT_ACCEPTED:
+                return []
+            with contextlib.suppress(queue.Empty):
+                ends.get(timeout=self.link.ack_timeout_s)  # the report may also end before the ACK
+        return [e for stamp, e in list(self._events) if stamp >= asked_s]
 
     def _set_mode(self, operation: str, main: int, sub: int = 0) -> None:
         """DO_SET_MODE with PX4's main/sub modes; the armed bit is kept as MAVSDK does."""

@@ -184,7 +184,7 @@ def test_listeners_get_snapshots_and_status_texts_off_the_reader_thread(link_and
     )
     peer.send(peer.enc.statustext_encode(mavlink.MAV_SEVERITY_CRITICAL, b"PreArm: GPS not healthy"))
     assert wait_until(lambda: texts == [(mavlink.MAV_SEVERITY_CRITICAL, "PreArm: GPS not healthy")])
-    assert link.latest_text(("PreArm:",), 0.0) == "PreArm: GPS not healthy"
+    assert link.texts_since(("PreArm:",), 0.0) == ["PreArm: GPS not healthy"]
     assert threads and all(name.startswith("mavlink-dispatch") for name in threads)
 
 

@@ -90,16 +90,35 @@ def test_it_returns_home_above_the_minimum_return_altitude(flight) -> None:
 
 
 @pytest.mark.parametrize("flight", CROSSED, indirect=True, ids=["px4-tcp", "ardupilot-udp"])
-def test_a_refused_arm_carries_the_autopilots_reason(flight) -> None:
+def test_a_refused_arm_carries_every_reason_the_autopilot_gave(flight) -> None:
     sim, fc = flight
     ready(fc)
     sim.fault(fault="gps_loss", duration_s=600)
     wait_for(fc.state, lambda s: not s.ready_to_arm, 10.0, "not ready after GPS loss")
+    time.sleep(3.0)  # long after the autopilot reported the failing checks
     with pytest.raises(CommandRejected) as error:
         fc.arm()
-    expected = "PreArm:" if sim.autopilots[0] == "ardupilot" else "Preflight Fail"
-    assert error.value.reason.startswith(expected), error.value.reason
+    reasons = error.value.reason.split("; ")
+    if sim.autopilots[0] == "ardupilot":
+        # Two STATUSTEXTs in the same instant, both kept.
+        assert reasons == ["PreArm: Need Position Estimate", "PreArm: Need 3D Fix"], reasons
+    else:
+        # PX4 v1.15: the refusal is an EVENT, its reasons the events of a requested report.
+        assert reasons[0] == "Arming denied: Resolve system health failures first", reasons
+        assert {"GPS fix too low", "No valid global position estimate"} <= set(reasons), reasons
     assert not fc.state().armed
+
+
+@pytest.mark.parametrize("flight", [("ardupilot", "tcp")], indirect=True, ids=["ardupilot-tcp"])
+def test_a_refused_arm_keeps_each_of_several_failed_checks(flight) -> None:
+    sim, fc = flight
+    ready(fc)
+    sim.fault(fault="health_fail", check="accel")
+    sim.fault(fault="health_fail", check="gyro")
+    wait_for(fc.state, lambda s: not s.ready_to_arm, 10.0, "not ready with failed sensors")
+    with pytest.raises(CommandRejected) as error:
+        fc.arm()
+    assert error.value.reason == "PreArm: Accels not healthy; PreArm: Gyros not healthy"
 
 
 @pytest.mark.parametrize(

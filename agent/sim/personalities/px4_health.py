@@ -18,6 +18,8 @@ import math
 import struct
 from dataclasses import dataclass
 
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
 from agent.mavlink import libevents
 
 #: PX4's minimum interval between two unrequested reports, seconds.
@@ -97,21 +99,19 @@ class EventSender:
     def __init__(self, vehicle) -> None:
         self.v = vehicle
         self.sequence = 0
-        libevents.register()
 
     def send(self, name: str, level: int, args: bytes = b"") -> None:
         v = self.v
-        v.mav.send(
-            libevents.EventMessage(
-                0,
-                0,
-                libevents.event_id(name),
-                v.time_boot_ms,
-                self.sequence,
-                libevents.log_levels(level),
-                args,
-            )
+        fields = (
+            0,
+            0,
+            libevents.event_id(name),
+            v.time_boot_ms,
+            self.sequence,
+            libevents.log_levels(level),
+            args,
         )
+        v.mav.send(libevents.event_message(mavlink, *fields))
         self.sequence = (self.sequence + 1) & 0xFFFF
 
 

@@ -20,8 +20,8 @@ from agent.sim.control import request
 from agent.sim.server import Simulator
 
 mavutil.set_dialect("ardupilotmega")
-libevents.register()
 M = mavutil.mavlink
+libevents.register(M)
 SPEEDUP = 10.0
 #: Boot readiness delay of the test vehicles (sim seconds): far shorter than the firmware's, so the
 #: suite stays quick; tests of the delay itself set their own.
