@@ -33,7 +33,8 @@ mavlink = mavutil.mavlink
 ARM_REASON_PREFIXES = ("PreArm:", "Arm:", "Preflight Fail", "Arming denied", "Arming refused")
 #: How long to wait after a refused arm for the STATUSTEXT that explains it.
 _REASON_GRACE_S = 0.3
-#: Heartbeats but no position for this long means the streams need asking for again.
+#: Heartbeats but none of the requested streams for this long means they need asking for again;
+#: streams but no position estimate for this long means the autopilot is not ready yet.
 STREAM_STALE_S = 3.0
 
 
@@ -116,8 +117,13 @@ class MavlinkDriver(FlightController):
         self.streamer = SetpointStreamer(link, setpoint_rate_hz)
         self._setpoint: Setpoint | None = None
         self._offboard_confirmed = False
-        self._last_position_s = time.monotonic()
+        self._last_position_s = self._last_stream_s = time.monotonic()
         self._last_stream_request_s = 0.0
+        #: Said that the autopilot has no position estimate yet (once, until it has one).
+        self._said_not_ready = False
+        self._stream_names = {
+            mavlink.mavlink_map[msg_id].msgname for msg_id, _ in self.STREAMS if msg_id in mavlink.mavlink_map
+        }
         link.on_link_up = self._on_link_up
         link.message_hooks.append(self._on_message)
 
@@ -151,7 +157,8 @@ class MavlinkDriver(FlightController):
     # --- link-up work: streams and home -------------------------------------------------------------
     def _on_link_up(self, reason: str) -> None:
         log.info("requesting streams after %s", reason)
-        self._last_stream_request_s = self._last_position_s = time.monotonic()
+        self._last_stream_request_s = self._last_position_s = self._last_stream_s = time.monotonic()
+        self._said_not_ready = False
         for message_id, rate_hz in self.STREAMS:
             self.request_interval(message_id, rate_hz or self.stream_rate_hz)
         self.request_home()
@@ -180,8 +187,10 @@ class MavlinkDriver(FlightController):
     def _on_message(self, msg: Any) -> None:
         """Reader-thread hook; subclasses extending it call super(). Keep it quick."""
         kind = msg.get_type()
-        if kind == "GLOBAL_POSITION_INT":
-            self._last_position_s = time.monotonic()
+        if kind in self._stream_names:
+            self._last_stream_s = time.monotonic()
+        if kind == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):  # zeros: no estimate yet
+            self._position_arrived()
         if kind == "HEARTBEAT":
             self._check_streams()
         if kind != "HEARTBEAT" or not self.streamer.active:
@@ -195,18 +204,35 @@ class MavlinkDriver(FlightController):
             self.streamer.stop()
             self.link.refresh_mode()
 
-    def _check_streams(self) -> None:
-        """Re-request streams when positions stopped while heartbeats flow: an autopilot that
-        restarted too quickly for the watchdog (ArduPilot then streams nothing) looks like this."""
+    def _position_arrived(self) -> None:
         now = time.monotonic()
-        if (
-            self.ready.is_set()
-            and now - self._last_position_s > STREAM_STALE_S
-            and now - self._last_stream_request_s > STREAM_STALE_S
-        ):
-            self._last_stream_request_s = now
-            log.warning("no position for %.0f s; requesting streams again", now - self._last_position_s)
-            self.link.request_link_up("streams stale")
+        if self._said_not_ready:
+            self._said_not_ready = False
+            log.info(
+                "the autopilot has a position estimate, after %.0f s without", now - self._last_position_s
+            )
+        self._last_position_s = now
+
+    def _check_streams(self) -> None:
+        """Re-request streams when none flows while heartbeats do: an autopilot that restarted too
+        quickly for the watchdog (ArduPilot then streams nothing) looks like this. Streams without
+        a position are an autopilot still estimating it (PX4 sends none for 30-45 s after boot):
+        that is said once, and nothing is asked again."""
+        if not self.ready.is_set():
+            return
+        now = time.monotonic()
+        if now - self._last_stream_s > STREAM_STALE_S:
+            if now - self._last_stream_request_s > STREAM_STALE_S:
+                self._last_stream_request_s = now
+                log.warning("no telemetry for %.0f s; requesting streams again", now - self._last_stream_s)
+                self.link.request_link_up("streams stale")
+        elif now - self._last_position_s > STREAM_STALE_S and not self._said_not_ready:
+            self._said_not_ready = True
+            log.warning(
+                "the autopilot is not ready yet: no position estimate for %.0f s (its telemetry flows); "
+                "it cannot arm or fly until it has one",
+                now - self._last_position_s,
+            )
 
     def in_offboard_mode(self, custom_mode: int) -> bool:
         """Whether ``custom_mode`` is the mode that follows our streamed setpoints."""

@@ -22,8 +22,13 @@ from agent.mavlink.connection import mavutil
 from agent.mavlink.driver import CommandRejected, GlobalTarget
 from agent.mavlink.link import MavLink
 from agent.mavlink.modes import (
+    PX4_AUTO_LOITER,
+    PX4_AUTO_MISSION,
+    PX4_AUTO_TAKEOFF,
+    PX4_MAIN_AUTO,
     PX4_MAIN_OFFBOARD,
     px4_custom_mode,
+    px4_split,
 )
 
 log = logging.getLogger(__name__)
@@ -97,6 +102,20 @@ class Px4Driver(MavlinkDriver):
         if self.link.state().armed:
             base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
         self.link.command_ok(operation, mavlink.MAV_CMD_DO_SET_MODE, (base, main, sub))
+
+    def before_arm(self) -> None:
+        """Arm in Hold: v1.15 accepts NAV_TAKEOFF while disarmed and climbs at the next arm, and
+        arming in MISSION starts the mission; a takeoff or mission another client left pending must
+        not start because the agent armed."""
+        main, sub = px4_split(self.link.decoder.custom_mode or 0)
+        if main == PX4_MAIN_AUTO and sub in (PX4_AUTO_TAKEOFF, PX4_AUTO_MISSION):
+            log.warning(
+                "autopilot in %s while disarmed: switching to Hold before arming",
+                "TAKEOFF" if sub == PX4_AUTO_TAKEOFF else "MISSION",
+            )
+            self._set_mode("arm", PX4_MAIN_AUTO, PX4_AUTO_LOITER)
+            if not self.wait_mode(px4_custom_mode(PX4_MAIN_AUTO, PX4_AUTO_LOITER)):
+                raise CommandRejected("arm", "Hold not confirmed by heartbeat")
 
     def takeoff(self, relative_alt_m: float) -> None:
         state = self.armed_state("takeoff")

@@ -35,7 +35,8 @@ def test_it_flies_takeoff_goto_heading_hold_offboard_and_land(flight) -> None:
     assert state.autopilot == sim.autopilots[0]
     home = state.home
     with pytest.raises(CommandRejected, match="disarmed"):
-        fc.takeoff(10.0)
+        fc.takeoff(10.0)  # refused by the agent: PX4 would accept it and climb at the next arm
+    assert sim.truth()["mode"] != "AUTO.TAKEOFF"
 
     take_off(fc)
     wait_for(fc.state, lambda s: s.flight_mode == "hold", 10.0, "hold after takeoff")
