@@ -1,4 +1,4 @@
-"""ArduPilot Copter, flown in GUIDED as ../shared/notes/ardupilot-copter-mavlink.md describes.
+"""ArduPilot Copter, flown in GUIDED (and stopped in BRAKE), as observed on ArduCopter 4.7 SITL.
 
 Copter streams nothing until asked, takes relative altitudes, silently ignores position targets
 outside GUIDED and never acknowledges them: a goto is confirmed by its POSITION_TARGET_GLOBAL_INT

@@ -1,7 +1,7 @@
 """Flight-mode numbers of each autopilot and their MAVSDK-style names (seed Table 4.7).
 
 PX4 packs its mode into HEARTBEAT.custom_mode as ``main << 16 | sub << 24`` (px4_custom_mode.h);
-ArduPilot Copter uses plain numbers (see ../shared/notes/ardupilot-copter-mavlink.md). The names are
+ArduPilot Copter uses plain numbers (its ``Mode::Number``). The names are
 those MAVSDK reports, so the ground side sees the same vocabulary whatever flies.
 """
 
