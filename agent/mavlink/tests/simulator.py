@@ -8,6 +8,7 @@ import os
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
@@ -91,3 +92,53 @@ def take_off(fc: FlightController, alt_m: float = 10.0) -> VehicleState:
     fc.arm()  # straight into takeoff: both autopilots disarm on their own when left on the ground
     fc.takeoff(alt_m)
     return wait_for(fc.state, lambda s: s.relative_alt_m >= alt_m * 0.95, 30.0, "takeoff altitude")
+
+
+@dataclass
+class Stop:
+    """What the vehicle did after a stop was asked for, along its direction of travel (east)."""
+
+    travelled_m: float
+    farthest_m: float
+    heading_change_deg: float
+    #: The true state once it stood still.
+    end: dict
+
+    @property
+    def flew_back_m(self) -> float:
+        return self.farthest_m - self.travelled_m
+
+
+def east_of(sim: Simulator, start: dict) -> float:
+    """Metres east of ``start`` (a true state) the vehicle is now."""
+    truth = sim.truth()
+    return (
+        (truth["lon"] - start["lon"]) * math.radians(1) * 6_371_000.0 * math.cos(math.radians(start["lat"]))
+    )
+
+
+def stop_at_speed(
+    sim: Simulator, fc: FlightController, stop: Callable[[], None], speed_mps: float = 5.0
+) -> Stop:
+    """Stop the vehicle (flying east at ``speed_mps``, facing east) with ``stop`` and watch it
+    settle, from the simulator's ground truth."""
+    wait_for(fc.state, lambda s: s.speed_mps > speed_mps - 0.2, 60, "full speed east")
+    wait_for(sim.truth, lambda t: heading_error(t["heading"], 90.0) < 1.0, 30, "facing east")
+    at = sim.truth()
+    stop()
+    farthest = worst_heading = 0.0
+    quiet_since = None
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        truth = sim.truth()
+        east = east_of(sim, at)
+        farthest = max(farthest, east)
+        worst_heading = max(worst_heading, heading_error(truth["heading"], at["heading"]))
+        if truth["ground_speed"] < 0.05:
+            quiet_since = quiet_since or truth["sim_time_s"]
+            if truth["sim_time_s"] - quiet_since > 2.0:
+                return Stop(east, farthest, worst_heading, truth)
+        else:
+            quiet_since = None
+        time.sleep(0.02)
+    raise AssertionError(f"still moving 60 s after the stop: {sim.truth()}")

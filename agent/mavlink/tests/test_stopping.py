@@ -9,22 +9,17 @@ command arriving is worth little distance.
 
 from __future__ import annotations
 
-import math
-import time
-from collections.abc import Callable
-from dataclasses import dataclass
-
 import pytest
 
 from agent.mavlink.driver import FlightController, GlobalTarget, Setpoint
 from agent.mavlink.tests.simulator import (
     Simulator,
+    Stop,
     distance_m,
-    heading_error,
     offset,
     ready,
+    stop_at_speed,
     take_off,
-    wait_for,
 )
 from agent.mavlink.vehicle import GlobalPosition
 
@@ -38,53 +33,6 @@ LATENCY_M = 2.5
 #: 3 m/s² plus its 0.6 s delay phase (7.2 m); ArduPilot's BRAKE at 7.5 m/s² (1.7 m).
 BRAKING_M = {"px4": 25 / 6 + 0.6 * 5, "ardupilot": 25 / 15}
 TRANSPORT = {"px4": "udp", "ardupilot": "tcp"}
-
-
-@dataclass
-class Stop:
-    """What the vehicle did after a stop was asked for, along its direction of travel (east)."""
-
-    travelled_m: float
-    farthest_m: float
-    heading_change_deg: float
-    #: The true state once it stood still.
-    end: dict
-
-    @property
-    def flew_back_m(self) -> float:
-        return self.farthest_m - self.travelled_m
-
-
-def east_of(sim: Simulator, start: dict) -> float:
-    truth = sim.truth()
-    return (
-        (truth["lon"] - start["lon"]) * math.radians(1) * 6_371_000.0 * math.cos(math.radians(start["lat"]))
-    )
-
-
-def stop_at_speed(sim: Simulator, fc: FlightController, stop: Callable[[], None]) -> Stop:
-    """Stop the vehicle (flying east at 5 m/s, facing east) with ``stop`` and watch it settle."""
-    wait_for(fc.state, lambda s: s.speed_mps > SPEED_MPS - 0.2, 60, "full speed east")
-    wait_for(sim.truth, lambda t: heading_error(t["heading"], 90.0) < 1.0, 30, "facing east")
-    at = sim.truth()
-    stop()
-    farthest = 0.0
-    quiet_since = None
-    worst_heading = 0.0
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        truth = sim.truth()
-        east = east_of(sim, at)
-        farthest = max(farthest, east)
-        worst_heading = max(worst_heading, heading_error(truth["heading"], at["heading"]))
-        if truth["ground_speed"] < 0.05:
-            quiet_since = quiet_since or truth["sim_time_s"]
-            if truth["sim_time_s"] - quiet_since > 2.0:
-                return Stop(east, farthest, worst_heading, truth)
-        else:
-            quiet_since = None
-        time.sleep(0.02)
-    raise AssertionError(f"still moving 60 s after the stop: {sim.truth()}")
 
 
 def airborne(fly, autopilot: str) -> tuple[Simulator, FlightController]:
