@@ -69,3 +69,19 @@ def test_stop_offboard_from_a_velocity_stops_at_once_keeping_the_heading(fly, au
     stop = stop_at_speed(sim, fc, fc.stop_offboard)
     assert_stopped_safely(autopilot, stop)
     assert fc.state().flight_mode == "hold"
+
+
+def test_without_a_position_estimate_ardupilot_holds_in_guided_keeping_the_heading(fly) -> None:
+    sim, fc = airborne(fly, "ardupilot")
+    target = offset(fc.state().position, 0.0, 120.0, 0.0)
+    fc.goto(
+        GlobalTarget(target.lat_deg, target.lon_deg, target.alt_amsl_m, yaw_deg=90.0, speed_mps=SPEED_MPS)
+    )
+
+    def lose_gps_and_hold() -> None:
+        sim.fault(fault="gps_loss", duration_s=600)  # BRAKE needs a position estimate: refused
+        fc.hold()
+
+    stop = stop_at_speed(sim, fc, lose_gps_and_hold)
+    assert stop.end["mode"] == "GUIDED" and fc.state().flight_mode == "hold"
+    assert stop.heading_change_deg < 3.0, stop
