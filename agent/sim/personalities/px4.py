@@ -58,6 +58,8 @@ NAN_AS_INT = 0x7FF80000
 #: The delay phase of PX4's braking distance, ``accel_delay_max / jerk`` with accel_delay_max
 #: = 0.6 MPC_JERK_AUTO (navigator's calculate_breaking_stop): seconds at the initial speed.
 BRAKE_DELAY_S = 0.6
+#: How often the health and arming checks are looked at for a change to report (sim seconds).
+HEALTH_CHECK_PERIOD_S = 0.25
 CAPABILITIES = (
     M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
     | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
@@ -130,6 +132,7 @@ class Px4(Personality):
             self.events = EventSender(self.v)
             self.health = HealthReport(self.events, lambda t: self.text(M.MAV_SEVERITY_CRITICAL, t))
         self.health.reset()
+        self.next_health_check = self.v.now
 
     # --- identity -----------------------------------------------------------------------------
     def heartbeat_fields(self) -> tuple[int, int, int]:
@@ -366,7 +369,9 @@ class Px4(Personality):
         v = self.v
         p = self.params
         self.update_origin()
-        self.health.update(self.failing_checks(), v.now)
+        if v.now >= self.next_health_check:
+            self.next_health_check = v.now + HEALTH_CHECK_PERIOD_S
+            self.health.update(self.failing_checks(), v.now)
         if v.armed and v.landed:
             if not v.ever_airborne and v.now - v.armed_at > p["COM_DISARM_PRFLT"] > 0:
                 v.disarm()

@@ -9,7 +9,7 @@ from dataclasses import replace
 
 from agent.mavlink.libevents import event_id
 from agent.sim.config import default_fleet
-from agent.sim.tests.conftest import M, distance_m
+from agent.sim.tests.conftest import READY_S, SPEEDUP, M, distance_m
 
 NAN = math.nan
 HOME_ALT = 8.2
@@ -235,8 +235,16 @@ def test_it_disarms_ten_seconds_after_arming_if_it_never_takes_off(make_sim):
     assert c.text("preflight disarming") is not None
 
 
+def offboard_sim(make_sim):
+    """A PX4 whose offboard-loss failsafe (COM_OF_LOSS_T, sim time) allows the same wall-clock gap
+    between two setpoints as the real 1 s does: a busy test machine pausing this process for a
+    tenth of a second must not end offboard."""
+    vehicle = replace(default_fleet(1, "px4", ready_after_s=READY_S)[0], params={"COM_OF_LOSS_T": SPEEDUP})
+    return make_sim("px4", vehicles=(vehicle,))
+
+
 def test_it_refuses_offboard_without_setpoints_and_leaves_it_when_they_stop(make_sim):
-    _, c = make_sim("px4")
+    _, c = offboard_sim(make_sim)
     armed_in_air(c)
     assert c.long(M.MAV_CMD_DO_SET_MODE, 1, 6, 0) == M.MAV_RESULT_TEMPORARILY_REJECTED
     vel_only = 0b111 | 0b111000000 | (1 << 10) | (1 << 11)
@@ -255,14 +263,14 @@ def test_it_refuses_offboard_without_setpoints_and_leaves_it_when_they_stop(make
             break
         time.sleep(0.005)
     assert st["mode"] == "OFFBOARD" and st["velocity_ned"][0] > 1.9
-    # Stop streaming: after COM_OF_LOSS_T (1 s sim) PX4 holds and says so.
+    # Stop streaming: after COM_OF_LOSS_T PX4 holds and says so.
     st = c.until(lambda s: s["mode"] == "AUTO.LOITER", 3)
     assert c.text("offboard control lost") is not None
     c.until(lambda s: s["speed"] < 0.05, 5)
 
 
 def test_it_flies_body_frame_velocity_in_offboard(make_sim):
-    _, c = make_sim("px4")
+    _, c = offboard_sim(make_sim)
     armed_in_air(c)
     c.long(M.MAV_CMD_DO_REPOSITION, -1, 1, 0, math.pi / 2, NAN, NAN, NAN)  # face east
     c.until(lambda s: abs(s["heading"] - 90) < 1, 4)
