@@ -19,6 +19,7 @@ from typing import Any
 from agent.launch.plan import FleetPlan, WrittenConfigs, plan_default, plan_from_file, write_configs
 from agent.launch.ports import PortChoice, choose_ports
 from agent.launch.supervisor import Child, Stop, Supervisor
+from agent.sim.config import MAX_READY_AFTER_S
 
 #: Shutdown order: sensors and agents before the simulator they are connected to.
 STAGE_SIMULATOR, STAGE_AGENT, STAGE_SENSOR = 0, 1, 2
@@ -26,6 +27,10 @@ STAGE_SIMULATOR, STAGE_AGENT, STAGE_SENSOR = 0, 1, 2
 SIMULATOR_READY = "control "
 #: How long the simulator may take to open its sockets.
 SIMULATOR_START_S = 60.0
+#: Sim seconds a launched vehicle takes to get a position estimate and accept an arm, unless its
+#: fleet entry sets ``ready_after_s``: seconds, where the firmware (and the simulator's default)
+#: takes 35-40, so a demo fleet is ready at once.
+DEFAULT_READY_AFTER_S = 3.0
 
 
 def add_fleet_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,6 +57,14 @@ def add_fleet_arguments(parser: argparse.ArgumentParser) -> None:
         help="ArduPilot TCP port of vehicle 0 (default 5760, or the next free block if taken)",
     )
     parser.add_argument("--control-port", type=int, help="simulator fault-injection port (JSON lines)")
+    parser.add_argument(
+        "--ready-after",
+        type=float,
+        default=DEFAULT_READY_AFTER_S,
+        metavar="S",
+        help=f"sim seconds before a vehicle can arm, unless its fleet entry says (default "
+        f"{DEFAULT_READY_AFTER_S:g}; the firmware takes 35-40)",
+    )
     parser.add_argument("--workdir", type=Path, help="where to write the generated configs (default: temp)")
     parser.add_argument("--grace", type=float, default=10.0, help="seconds a child gets to stop (default 10)")
 
@@ -61,6 +74,8 @@ def check_fleet_arguments(parser: argparse.ArgumentParser, args: argparse.Namesp
         parser.error(f"-n: must be at least 1, not {args.n}")
     if not 0 < args.speedup <= 1000:
         parser.error(f"--speedup: must be in (0, 1000], not {args.speedup:g}")
+    if not 0 <= args.ready_after <= MAX_READY_AFTER_S:
+        parser.error(f"--ready-after: must be in [0, {MAX_READY_AFTER_S:g}] s, not {args.ready_after:g}")
 
 
 def make_plan(args: argparse.Namespace) -> tuple[FleetPlan, PortChoice]:
@@ -108,6 +123,8 @@ def simulator_child(fleet: PreparedFleet) -> Child:
         str(plan.udp_base),
         "--tcp-base",
         str(plan.tcp_base),
+        "--ready-after",
+        f"{args.ready_after:g}",
     ]
     if args.seed is not None:
         argv += ["--seed", str(args.seed)]

@@ -8,11 +8,11 @@ autopilot's own way of doing each operation. Guards run first so a refusal names
 from __future__ import annotations
 
 import logging
-import math
 import threading
 import time
 from typing import Any
 
+from agent import geo
 from agent.mavlink.connection import mavutil
 from agent.mavlink.driver import (
     CommandRejected,
@@ -23,7 +23,7 @@ from agent.mavlink.driver import (
     TextListener,
 )
 from agent.mavlink.link import MavLink, mav_result_name
-from agent.mavlink.setpoints import LocalTarget, encode_setpoint, hold_setpoint
+from agent.mavlink.setpoints import LocalTarget, encode_setpoint, hold_setpoint, is_hold, shift_position
 from agent.mavlink.vehicle import GlobalPosition, VehicleState
 
 log = logging.getLogger(__name__)
@@ -33,18 +33,9 @@ mavlink = mavutil.mavlink
 ARM_REASON_PREFIXES = ("PreArm:", "Arm:", "Preflight Fail", "Arming denied", "Arming refused")
 #: How long to wait after a refused arm for the STATUSTEXT that explains it.
 _REASON_GRACE_S = 0.3
-#: Heartbeats but no position for this long means the streams need asking for again.
+#: Heartbeats but none of the requested streams for this long means they need asking for again;
+#: streams but no position estimate for this long means the autopilot is not ready yet.
 STREAM_STALE_S = 3.0
-
-_EARTH_RADIUS_M = 6_371_000.0
-
-
-def flat_earth_ned(origin: GlobalPosition, here: GlobalPosition) -> tuple[float, float, float]:
-    """``here`` in metres north/east/down of ``origin``: good enough for a hold point near home."""
-    north = math.radians(here.lat_deg - origin.lat_deg) * _EARTH_RADIUS_M
-    east_rad = math.radians(here.lon_deg - origin.lon_deg) * math.cos(math.radians(origin.lat_deg))
-    east = east_rad * _EARTH_RADIUS_M
-    return north, east, origin.alt_amsl_m - here.alt_amsl_m
 
 
 class SetpointStreamer:
@@ -126,8 +117,13 @@ class MavlinkDriver(FlightController):
         self.streamer = SetpointStreamer(link, setpoint_rate_hz)
         self._setpoint: Setpoint | None = None
         self._offboard_confirmed = False
-        self._last_position_s = time.monotonic()
+        self._last_position_s = self._last_stream_s = time.monotonic()
         self._last_stream_request_s = 0.0
+        #: Said that the autopilot has no position estimate yet (once, until it has one).
+        self._said_not_ready = False
+        self._stream_names = {
+            mavlink.mavlink_map[msg_id].msgname for msg_id, _ in self.STREAMS if msg_id in mavlink.mavlink_map
+        }
         link.on_link_up = self._on_link_up
         link.message_hooks.append(self._on_message)
 
@@ -161,7 +157,8 @@ class MavlinkDriver(FlightController):
     # --- link-up work: streams and home -------------------------------------------------------------
     def _on_link_up(self, reason: str) -> None:
         log.info("requesting streams after %s", reason)
-        self._last_stream_request_s = self._last_position_s = time.monotonic()
+        self._last_stream_request_s = self._last_position_s = self._last_stream_s = time.monotonic()
+        self._said_not_ready = False
         for message_id, rate_hz in self.STREAMS:
             self.request_interval(message_id, rate_hz or self.stream_rate_hz)
         self.request_home()
@@ -190,8 +187,10 @@ class MavlinkDriver(FlightController):
     def _on_message(self, msg: Any) -> None:
         """Reader-thread hook; subclasses extending it call super(). Keep it quick."""
         kind = msg.get_type()
-        if kind == "GLOBAL_POSITION_INT":
-            self._last_position_s = time.monotonic()
+        if kind in self._stream_names:
+            self._last_stream_s = time.monotonic()
+        if kind == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):  # zeros: no estimate yet
+            self._position_arrived()
         if kind == "HEARTBEAT":
             self._check_streams()
         if kind != "HEARTBEAT" or not self.streamer.active:
@@ -205,18 +204,35 @@ class MavlinkDriver(FlightController):
             self.streamer.stop()
             self.link.refresh_mode()
 
-    def _check_streams(self) -> None:
-        """Re-request streams when positions stopped while heartbeats flow: an autopilot that
-        restarted too quickly for the watchdog (ArduPilot then streams nothing) looks like this."""
+    def _position_arrived(self) -> None:
         now = time.monotonic()
-        if (
-            self.ready.is_set()
-            and now - self._last_position_s > STREAM_STALE_S
-            and now - self._last_stream_request_s > STREAM_STALE_S
-        ):
-            self._last_stream_request_s = now
-            log.warning("no position for %.0f s; requesting streams again", now - self._last_position_s)
-            self.link.request_link_up("streams stale")
+        if self._said_not_ready:
+            self._said_not_ready = False
+            log.info(
+                "the autopilot has a position estimate, after %.0f s without", now - self._last_position_s
+            )
+        self._last_position_s = now
+
+    def _check_streams(self) -> None:
+        """Re-request streams when none flows while heartbeats do: an autopilot that restarted too
+        quickly for the watchdog (ArduPilot then streams nothing) looks like this. Streams without
+        a position are an autopilot still estimating it (PX4 sends none for 30-45 s after boot):
+        that is said once, and nothing is asked again."""
+        if not self.ready.is_set():
+            return
+        now = time.monotonic()
+        if now - self._last_stream_s > STREAM_STALE_S:
+            if now - self._last_stream_request_s > STREAM_STALE_S:
+                self._last_stream_request_s = now
+                log.warning("no telemetry for %.0f s; requesting streams again", now - self._last_stream_s)
+                self.link.request_link_up("streams stale")
+        elif now - self._last_position_s > STREAM_STALE_S and not self._said_not_ready:
+            self._said_not_ready = True
+            log.warning(
+                "the autopilot is not ready yet: no position estimate for %.0f s (its telemetry flows); "
+                "it cannot arm or fly until it has one",
+                now - self._last_position_s,
+            )
 
     def in_offboard_mode(self, custom_mode: int) -> bool:
         """Whether ``custom_mode`` is the mode that follows our streamed setpoints."""
@@ -285,27 +301,54 @@ class MavlinkDriver(FlightController):
                     self.link.ack_timeout_s,
                 )
             return
-        reason = self.link.latest_text(ARM_REASON_PREFIXES, sent_s - 1.0)
-        if reason is None:
+        reasons = self.refusal_reasons(operation, sent_s)
+        raise CommandRejected(
+            operation, "; ".join(reasons) or f"denied by autopilot ({mav_result_name(result)})"
+        )
+
+    def refusal_reasons(self, operation: str, sent_s: float) -> list[str]:
+        """Why the autopilot refused ``operation`` sent at ``sent_s``: every reason STATUSTEXT from
+        a second before it (periodic pre-arm reports count) and, when none came with the answer, the
+        first to follow within a short grace."""
+        since_s = sent_s - 1.0
+        reasons = self.link.texts_since(ARM_REASON_PREFIXES, since_s)
+        if not reasons:
             self.link.wait_for(
                 lambda m: m.get_type() == "STATUSTEXT" and str(m.text).startswith(ARM_REASON_PREFIXES),
                 _REASON_GRACE_S,
             )
-            reason = self.link.latest_text(ARM_REASON_PREFIXES, sent_s - 1.0)
-        raise CommandRejected(operation, reason or f"denied by autopilot ({mav_result_name(result)})")
+            reasons = self.link.texts_since(ARM_REASON_PREFIXES, since_s)
+        return reasons
 
     # --- offboard ----------------------------------------------------------------------------------
     def local_position(self, state: VehicleState) -> tuple[float, float, float] | None:
         """Where the vehicle is in the autopilot's local NED frame, for "hold" setpoints."""
-        if self.link.decoder.local_ned_m is not None:
-            return self.link.decoder.local_ned_m
-        if state.home is not None and state.position is not None:
-            return flat_earth_ned(state.home, state.position)
+        decoder = self.link.decoder
+        if decoder.local_ned_m is not None:
+            return decoder.local_ned_m
+        if decoder.local_origin is not None and state.position is not None:
+            return geo.ned_between(decoder.local_origin, state.position)
         return None
 
+    def home_in_local_frame(self, operation: str, state: VehicleState) -> tuple[float, float, float]:
+        """Home in metres north/east/down of the autopilot's local origin.
+
+        Both autopilots measure LOCAL_NED from the estimator's origin (GPS_GLOBAL_ORIGIN), set
+        where it first had a position, not from home, which moves to wherever the vehicle is armed.
+        """
+        origin = self.link.decoder.local_origin
+        if origin is None:
+            raise CommandRejected(
+                operation, "the autopilot's local origin (GPS_GLOBAL_ORIGIN) is not known yet"
+            )
+        return geo.ned_between(origin, self.home_of(operation, state))
+
     def build_setpoint(self, operation: str, sp: Setpoint) -> Any:
-        """A ``time_boot_ms -> message`` builder for the streamer; CommandRejected when ``sp`` is unusable."""
+        """A ``time_boot_ms -> message`` builder for the streamer; CommandRejected when ``sp`` is unusable.
+        A position setpoint's axes are metres from home; they are sent from the local origin."""
         state = self.link.state()
+        if sp.kind == "position_ned" and not is_hold(sp):
+            sp = shift_position(sp, self.home_in_local_frame(operation, state))
         try:
             here = self.local_position(state)
             target = encode_setpoint(sp, local_ned_m=here, heading_deg=state.heading_deg)

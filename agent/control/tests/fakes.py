@@ -118,8 +118,8 @@ class FakeFlightController(FlightController):
         self._do("hold")
         self.set(flight_mode="hold", manual=False)
 
-    def set_heading(self, heading_deg: float) -> None:
-        self._do("set_heading", heading_deg)
+    def set_heading(self, heading_deg: float, clockwise: bool | None = None) -> None:
+        self._do("set_heading", heading_deg, clockwise)
 
     def start_offboard(self, setpoint: Setpoint | None = None) -> None:
         self._do("start_offboard", setpoint)
@@ -192,8 +192,9 @@ class Rig:
         """The latest status, taken or not."""
         return (self.history + self.published)[-1]
 
-    def flying(self, relative_alt_m: float = 3.0) -> None:
-        """Armed and hovering at ``relative_alt_m`` after a finished takeoff."""
+    def flying(self, relative_alt_m: float = 3.0, heading_deg: float = 0.0) -> None:
+        """Armed and hovering at ``relative_alt_m``, facing ``heading_deg``, after a finished takeoff."""
+        self.fc.set(heading_deg=heading_deg)
         self.send("arm")
         self.send("takeoff", alt=relative_alt_m)
         self.fc.climb(relative_alt_m)
