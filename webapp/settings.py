@@ -12,6 +12,7 @@ import dj_database_url
 from django.core.exceptions import ImproperlyConfigured
 
 from webapp.env import env_bool, env_float, env_int, env_list, env_str
+from webapp.private_files import NotPrivate, private_sqlite
 
 BASE_DIR = Path(__file__).resolve().parent.parent
 VAR_DIR = Path(env_str("FLEETDECK_VAR_DIR", str(BASE_DIR / "var")))
@@ -97,7 +98,13 @@ if env_bool("DATABASE_POOL", False):
         "max_size": env_int("DATABASE_POOL_MAX_SIZE", 10, minimum=1),
     }
 if DATABASES["default"]["ENGINE"] == "django.db.backends.sqlite3":
-    Path(DATABASES["default"]["NAME"]).parent.mkdir(parents=True, exist_ok=True)
+    # The database holds sessions, password hashes and token digests: var/ 0700, the file 0600.
+    _sqlite_name = str(DATABASES["default"]["NAME"])
+    if _sqlite_name not in ("", ":memory:") and not _sqlite_name.startswith("file:"):
+        try:
+            private_sqlite(Path(_sqlite_name), VAR_DIR)
+        except NotPrivate as exc:
+            raise ImproperlyConfigured(str(exc)) from None
     # The bridge writes the event log and telemetry history every few hundred ms while the web
     # process writes too (sessions, tokens, accounts). A deferred transaction that reads and then
     # writes fails at once with "database is locked" when another process writes meanwhile (SQLite
