@@ -67,9 +67,8 @@ def main() -> None:
         from django.db import connection
         from django.test import Client
         from django.test.utils import CaptureQueriesContext
-        from rest_framework.authtoken.models import Token
-
         from accounts.roles import Role, grant_role
+        from accounts.tokens import issue_token
         from fleet.bridge import keys
         from fleet.tests.api_support import FleetSeed
 
@@ -78,7 +77,7 @@ def main() -> None:
         grant_role(user, Role.OPERATOR)
         FleetSeed(r).telemetry(DRONE)
         r.set(keys.ALIVE, "1")
-        http = Client(HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=user).key}")
+        http = Client(HTTP_AUTHORIZATION=f"Token {issue_token(user)}")
         body = {"mode": "action", "cmd": "arm"}
 
         def post() -> None:

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
 
+from webapp.redis_server import redacted
+
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FLEET = ["-n", "3", "--sensor"]
 #: Under honcho's 5 s between SIGTERM and SIGKILL, so the launcher stops its agents itself.
@@ -86,13 +88,14 @@ def start_redis() -> str:
 class Operator:
     username: str
     password: str | None  # None: not known to this script (chosen by the user, or reset)
-    token: str
+    token: str | None  # None: not known to this script (issued elsewhere; only digests are stored)
     created: bool
 
 
 def prepare_database(var_dir: Path) -> Operator:
-    """Migrate, and make sure the operator account exists; its generated password is kept in
-    ``var/operator.json`` (mode 0600) so that later runs can print it again."""
+    """Migrate, and make sure the operator account exists; its generated password and the API
+    token this script issued are kept in ``var/operator.json`` (mode 0600) so that later runs can
+    print them again (the database keeps only the token's digest)."""
     import django
     from django.core.management import call_command
 
@@ -100,13 +103,17 @@ def prepare_database(var_dir: Path) -> Operator:
     django.setup()
     from django.contrib.auth import get_user_model
     from django.db import connections
-    from rest_framework.authtoken.models import Token
+
+    from accounts.models import ApiToken
+    from accounts.tokens import issue_token, user_of_token
+    from webapp.private_files import private_dir, write_private
 
     say("applying database migrations")
     call_command("migrate", interactive=False, verbosity=0)
     username = os.environ.get(OPERATOR_ENV, "operator").strip() or "operator"
     saved_path = var_dir / "operator.json"
-    saved = json.loads(saved_path.read_text()) if saved_path.is_file() else {}
+    on_disk = json.loads(saved_path.read_text()) if saved_path.is_file() else {}
+    saved = dict(on_disk)
     user = get_user_model().objects.filter(username=username).first()
     created = user is None
     if created:
@@ -115,16 +122,21 @@ def prepare_database(var_dir: Path) -> Operator:
         call_command("create_operator", username, password=password, stdout=open(os.devnull, "w"))  # noqa: SIM115
         user = get_user_model().objects.get(username=username)
         saved = {"username": username, "password": None if chosen else password}
-        var_dir.mkdir(parents=True, exist_ok=True)  # not there yet when the database is not SQLite
-        # Created private: the password is never readable by others, not even for a moment.
-        with os.fdopen(os.open(saved_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600), "w") as out:
-            out.write(json.dumps(saved))
-    token, _ = Token.objects.get_or_create(user=user)
-    password = saved.get("password") if saved.get("username") == username else None
+    elif saved.get("username") != username:
+        saved = {"username": username, "password": None}
+    token = saved.get("token")
+    if token is not None and getattr(user_of_token(token), "pk", None) != user.pk:
+        token = saved["token"] = None  # revoked or replaced since
+    if token is None and not ApiToken.objects.filter(user=user).exists():
+        token = saved["token"] = issue_token(user)
+    if saved != on_disk:
+        private_dir(var_dir)  # not there yet when the database is not SQLite
+        write_private(saved_path, json.dumps(saved))
+    password = saved.get("password")
     if password is not None and not user.check_password(password):
         password = None  # changed since: do not print a stale one
     connections.close_all()
-    return Operator(username, password, token.key, created)
+    return Operator(username, password, token, created)
 
 
 def procfile(host: str, port: int, fleet: list[str] | None) -> str:
@@ -151,17 +163,27 @@ def banner(url: str, operator: Operator, redis_url: str) -> str:
             f"create_operator {operator.username} --reset-password --password NEW)"
         )
     first = " (created now)" if operator.created else ""
+    live = f"{url.replace('http', 'ws', 1)}/ws/fleet"
+    if operator.token is not None:
+        token = [
+            f"  API token: {operator.token}",
+            f"    curl -H 'Authorization: Token {operator.token}' {url}/api/drones",
+            f"  API docs: {url}/api/docs     live stream: {live}?token={operator.token}",
+        ]
+    else:
+        token = [
+            f"  API token: issued earlier, not known to this script (python manage.py create_operator "
+            f"{operator.username} --token issues a new one, replacing it)",
+            f"  API docs: {url}/api/docs     live stream: {live}",
+        ]
     return "\n".join(
         [
             "",
             f"  Fleetdeck ground station: {url}/",
             f"  Operator{first}: {login}",
             f"    log in at {url}/api-auth/login/ and browse {url}/api/drones",
-            f"  API token: {operator.token}",
-            f"    curl -H 'Authorization: Token {operator.token}' {url}/api/drones",
-            f"  API docs: {url}/api/docs     live stream: {url.replace('http', 'ws', 1)}/ws/fleet"
-            f"?token={operator.token}",
-            f"  Redis: {redis_url}     Ctrl-C stops everything.",
+            *token,
+            f"  Redis: {redacted(redis_url)}     Ctrl-C stops everything.",
             "",
         ]
     )
@@ -188,14 +210,14 @@ def main(argv: list[str] | None = None) -> int:
     check_port_free(args.host, args.port)
     os.chdir(ROOT)
     redis_url = start_redis()
-    say(f"Redis at {redis_url}")
+    say(f"Redis at {redacted(redis_url)}")
+    from webapp.private_files import private_dir, write_private
     from webapp.settings import VAR_DIR
 
     operator = prepare_database(VAR_DIR)
-    run_dir = VAR_DIR / "run"
-    run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = private_dir(VAR_DIR / "run")
     path = run_dir / "Procfile"
-    path.write_text(procfile(args.host, args.port, None if args.no_fleet else fleet))
+    write_private(path, procfile(args.host, args.port, None if args.no_fleet else fleet))
     say(f"starting the processes of {path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}")
 
     url = f"http://{args.host}:{args.port}"

@@ -6,11 +6,10 @@ from django.contrib.auth.management import create_permissions
 from django.db import migrations
 
 ROLES = ("viewer", "operator", "admin")
+# The permissions on API tokens are given by 0002_apitoken, with the model.
 ADMIN_MODEL_PERMISSIONS = (
     ("auth", "user"),
     ("auth", "group"),
-    ("authtoken", "token"),
-    ("authtoken", "tokenproxy"),
 )
 
 
@@ -40,7 +39,6 @@ class Migration(migrations.Migration):
     dependencies = [
         ("auth", "0012_alter_user_first_name_max_length"),
         ("contenttypes", "0002_remove_content_type_name"),
-        ("authtoken", "0004_alter_tokenproxy_options"),
     ]
 
     operations = [migrations.RunPython(create_roles, remove_roles)]

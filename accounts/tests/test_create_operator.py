@@ -10,6 +10,7 @@ from django.contrib.auth import authenticate, get_user_model
 from django.core.management import CommandError, call_command
 
 from accounts.roles import Role, role_of
+from accounts.tokens import user_of_token
 
 pytestmark = pytest.mark.django_db
 
@@ -58,7 +59,17 @@ def test_it_can_create_an_admin_and_print_a_token() -> None:
     output = _run("boss", "--role", "admin", "--password", "boss-password-here", "--token")
     user = get_user_model().objects.get(username="boss")
     assert role_of(user) is Role.ADMIN and user.is_staff
-    assert user.auth_token.key in output
+    key = output.strip().rsplit(" ", 1)[-1]
+    assert f"API token of 'boss': {key}" in output
+    assert user_of_token(key).pk == user.pk
+
+
+def test_each_token_it_prints_replaces_the_one_before() -> None:
+    first = _run("ops", "--password", "a-long-test-password", "--token").strip().rsplit(" ", 1)[-1]
+    second = _run("ops", "--token").strip().rsplit(" ", 1)[-1]
+    assert first != second
+    assert user_of_token(first) is None
+    assert user_of_token(second).username == "ops"
 
 
 def test_an_empty_username_is_refused() -> None:

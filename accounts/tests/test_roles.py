@@ -28,8 +28,9 @@ def test_the_admin_group_may_manage_users_and_tokens() -> None:
         "change_user",
         "delete_user",
         "change_group",
-        "add_token",
-        "delete_token",
+        "add_apitoken",
+        "delete_apitoken",
+        "view_apitoken",
     } <= codenames
 
 

@@ -1,4 +1,5 @@
-"""A token's user and role come from one query, and are what the ORM and ``role_of`` say."""
+"""A token's user and role come from one query, and are what the ORM and ``role_of`` say; the
+database keeps only the digest of a key."""
 
 from __future__ import annotations
 
@@ -10,11 +11,11 @@ from django.contrib.auth.models import Group
 from django.db import connection
 from django.test.utils import CaptureQueriesContext
 from django.utils import timezone
-from rest_framework.authtoken.models import Token
 from rest_framework.exceptions import AuthenticationFailed
 
+from accounts.models import ApiToken
 from accounts.roles import Role, grant_role, has_role, role_of
-from accounts.tokens import TokenRoleAuthentication, user_of_token
+from accounts.tokens import TokenRoleAuthentication, digest_of, issue_token, user_of_token
 
 pytestmark = pytest.mark.django_db
 
@@ -23,7 +24,7 @@ def _token(name: str, role: Role | None = None, **extra: Any) -> tuple[Any, str]
     user = get_user_model().objects.create_user(name, email=f"{name}@example.org", **extra)
     if role is not None:
         grant_role(user, role)
-    return user, Token.objects.create(user=user).key
+    return user, issue_token(user)
 
 
 @pytest.mark.parametrize("role", [Role.VIEWER, Role.OPERATOR, Role.ADMIN, None])
@@ -78,4 +79,38 @@ def test_the_authenticated_pair_is_the_user_and_its_token() -> None:
     user, key = _token("pair", Role.VIEWER)
     found, token = TokenRoleAuthentication().authenticate_credentials(key)
     assert found.pk == user.pk
-    assert (token.pk, token.user_id) == (key, user.pk)
+    assert (token.pk, token.user_id) == (digest_of(key), user.pk)
+
+
+def test_the_database_keeps_the_digest_of_a_key_and_never_the_key() -> None:
+    user, key = _token("stored", Role.OPERATOR)
+    stored = ApiToken.objects.get(user=user)
+    assert stored.digest == digest_of(key) != key
+    assert len(stored.digest) == 64
+    with connection.cursor() as cursor:
+        cursor.execute(f"SELECT * FROM {connection.ops.quote_name(ApiToken._meta.db_table)}")
+        rows = cursor.fetchall()
+    assert not any(key in str(value) for row in rows for value in row)
+
+
+def test_the_digest_itself_is_not_a_token() -> None:
+    user, key = _token("digest", Role.OPERATOR)
+    assert user_of_token(digest_of(key)) is None
+    assert user_of_token(digest_of(key)[:40]) is None
+
+
+def test_a_new_token_replaces_the_old_one() -> None:
+    user, first = _token("renewed", Role.OPERATOR)
+    second = issue_token(user)
+    assert user_of_token(first) is None
+    assert user_of_token(second).pk == user.pk
+    assert ApiToken.objects.filter(user=user).count() == 1
+
+
+@pytest.mark.parametrize("key", ["", "short", "G" * 40, "A" * 40, "0" * 41, "0" * 39 + "\n", "\x00" * 40])
+def test_a_key_of_the_wrong_shape_is_refused_without_a_query(key: str) -> None:
+    with CaptureQueriesContext(connection) as queries:
+        assert user_of_token(key) is None
+        with pytest.raises(AuthenticationFailed, match="Invalid token"):
+            TokenRoleAuthentication().authenticate_credentials(key)
+    assert len(queries) == 0

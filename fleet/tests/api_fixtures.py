@@ -10,10 +10,10 @@ from typing import Any
 import pytest
 import redis
 from django.contrib.auth import get_user_model
-from rest_framework.authtoken.models import Token
 from rest_framework.test import APIClient
 
 from accounts.roles import Role, grant_role
+from accounts.tokens import issue_token
 from agent.protocol import now_ms
 from fleet.bridge import keys
 from fleet.tests.api_support import FleetSeed
@@ -71,7 +71,7 @@ def client_as(make_user: Callable[..., Any]) -> Callable[..., APIClient]:
             return client
         user = make_user(persona, None if persona == "nobody" else Role(persona))
         if auth == "token":
-            client.credentials(HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=user).key}")
+            client.credentials(HTTP_AUTHORIZATION=f"Token {issue_token(user)}")
         else:
             client.force_login(user)
         return client

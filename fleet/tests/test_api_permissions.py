@@ -119,10 +119,10 @@ def test_the_schema_and_docs_are_public(client: Any) -> None:
 
 
 def _token_client(user: Any) -> APIClient:
-    from rest_framework.authtoken.models import Token
+    from accounts.tokens import issue_token
 
     client = APIClient()
-    client.credentials(HTTP_AUTHORIZATION=f"Token {Token.objects.create(user=user).key}")
+    client.credentials(HTTP_AUTHORIZATION=f"Token {issue_token(user)}")
     return client
 
 

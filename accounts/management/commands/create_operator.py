@@ -3,6 +3,8 @@
 Idempotent, so the run script calls it on every start: an existing user is left as it is (its
 password is never reset behind the owner's back) unless ``--reset-password`` is given. Without a
 password (``--password`` or ``FLEETDECK_OPERATOR_PASSWORD``) one is generated and printed once.
+``--token`` issues the user a new API token and prints its key: tokens are stored as digests, so an
+existing one cannot be printed again, and the new one replaces it.
 """
 
 from __future__ import annotations
@@ -14,9 +16,9 @@ from typing import Any
 from django.contrib.auth import get_user_model
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 from django.db import transaction
-from rest_framework.authtoken.models import Token
 
 from accounts.roles import Role, grant_role
+from accounts.tokens import issue_token
 
 PASSWORD_ENV = "FLEETDECK_OPERATOR_PASSWORD"
 
@@ -32,7 +34,11 @@ class Command(BaseCommand):
         parser.add_argument(
             "--reset-password", action="store_true", help="set the password of an existing user"
         )
-        parser.add_argument("--token", action="store_true", help="also print the user's API token")
+        parser.add_argument(
+            "--token",
+            action="store_true",
+            help="also issue the user a new API token (replacing an earlier one) and print it",
+        )
 
     def handle(self, *args: Any, **options: Any) -> None:
         username: str = options["username"].strip()
@@ -59,5 +65,4 @@ class Command(BaseCommand):
             else:
                 self.stdout.write(f"User {username!r} exists; left unchanged")
             if options["token"]:
-                token, _ = Token.objects.get_or_create(user=user)
-                self.stdout.write(f"API token of {username!r}: {token.key}")
+                self.stdout.write(f"API token of {username!r}: {issue_token(user)}")

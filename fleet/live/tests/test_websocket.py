@@ -18,9 +18,10 @@ from channels.db import database_sync_to_async
 from channels.testing import WebsocketCommunicator
 from django.contrib.auth import get_user_model
 from django.test import Client
-from rest_framework.authtoken.models import Token
 
+from accounts.models import ApiToken
 from accounts.roles import Role, grant_role
+from accounts.tokens import issue_token
 from fleet.bridge import batch, keys
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.drone import DroneState
@@ -158,10 +159,10 @@ def test_a_user_without_a_role_is_closed_with_4403(live_redis: str, user_with: C
 
 
 def test_a_token_in_the_subprotocol_is_accepted_and_not_echoed(live_redis: str, user_with: Callable) -> None:
-    token = Token.objects.create(user=user_with(Role.VIEWER))
+    token = issue_token(user_with(Role.VIEWER))
 
     async def scenario() -> None:
-        comm = communicator(subprotocols=["fleetdeck", f"token.{token.key}"])
+        comm = communicator(subprotocols=["fleetdeck", f"token.{token}"])
         connected, subprotocol = await comm.connect(timeout=5)
         assert connected
         assert subprotocol == "fleetdeck"
@@ -183,10 +184,10 @@ def test_a_page_of_another_site_is_refused_even_with_a_session(live_redis: str, 
 
 
 def test_an_api_client_without_origin_connects_with_its_token(live_redis: str, user_with: Callable) -> None:
-    token = Token.objects.create(user=user_with(Role.VIEWER))
+    token = issue_token(user_with(Role.VIEWER))
 
     async def scenario() -> None:
-        comm = communicator(f"/ws/fleet?token={token.key}", origin=None)
+        comm = communicator(f"/ws/fleet?token={token}", origin=None)
         assert (await comm.connect(timeout=5))[0]
         assert json.loads(await comm.receive_from(timeout=5))["type"] == "snapshot"
         await comm.disconnect()
@@ -213,7 +214,7 @@ def _withdrawn(user: Any, how: str) -> None:
     from django.contrib.sessions.models import Session
 
     if how == "token deleted":
-        Token.objects.filter(user=user).delete()
+        ApiToken.objects.filter(user=user).delete()
     elif how == "user deactivated":
         get_user_model().objects.filter(pk=user.pk).update(is_active=False)
     elif how == "role withdrawn":
@@ -241,7 +242,7 @@ def test_an_open_stream_ends_when_its_access_is_withdrawn(
     settings.FLEETDECK_WS_AUTH_RECHECK_S = 0.1
     user = user_with(Role.VIEWER)
     if auth == "token":
-        comm = communicator(f"/ws/fleet?token={Token.objects.create(user=user).key}")
+        comm = communicator(f"/ws/fleet?token={issue_token(user)}")
     else:
         comm = communicator(headers=[session_cookie(user)])
 
@@ -263,7 +264,7 @@ def test_a_stream_whose_access_holds_stays_open_through_the_checks(
     settings.FLEETDECK_WS_AUTH_RECHECK_S = 0.05
     user = user_with(Role.VIEWER)
     headers = [session_cookie(user)] if auth == "session" else None
-    path = f"/ws/fleet?token={Token.objects.create(user=user).key}" if auth == "token" else "/ws/fleet"
+    path = f"/ws/fleet?token={issue_token(user)}" if auth == "token" else "/ws/fleet"
     drone = new_id()
 
     async def scenario() -> None:
@@ -285,7 +286,7 @@ def test_a_stream_whose_access_holds_stays_open_through_the_checks(
 
 
 def test_a_viewer_gets_a_snapshot_then_telemetry_and_events(live_redis: str, user_with: Callable) -> None:
-    token = Token.objects.create(user=user_with(Role.VIEWER))
+    token = issue_token(user_with(Role.VIEWER))
     drone = new_id()
     rdb = redis.Redis.from_url(live_redis)
     rdb.sadd(keys.DRONES, drone)
@@ -293,7 +294,7 @@ def test_a_viewer_gets_a_snapshot_then_telemetry_and_events(live_redis: str, use
     rdb.set(keys.telem(drone), telemetry(drone, 0))
 
     async def scenario() -> None:
-        comm = communicator(f"/ws/fleet?token={token.key}")
+        comm = communicator(f"/ws/fleet?token={token}")
         assert (await comm.connect(timeout=5))[0]
         snapshot = json.loads(await comm.receive_from(timeout=5))
         assert snapshot["type"] == "snapshot"
