@@ -67,6 +67,7 @@ def main() -> None:
         from django.db import connection
         from django.test import Client
         from django.test.utils import CaptureQueriesContext
+
         from accounts.roles import Role, grant_role
         from accounts.tokens import issue_token
         from fleet.bridge import keys

@@ -94,7 +94,7 @@ def test_the_database_keeps_the_digest_of_a_key_and_never_the_key() -> None:
 
 
 def test_the_digest_itself_is_not_a_token() -> None:
-    user, key = _token("digest", Role.OPERATOR)
+    _, key = _token("digest", Role.OPERATOR)
     assert user_of_token(digest_of(key)) is None
     assert user_of_token(digest_of(key)[:40]) is None
 
