@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import re
+from datetime import timedelta
 from pathlib import Path
 
 import dj_database_url
@@ -40,6 +41,7 @@ INSTALLED_APPS = [
     "channels",
     "fleet",
     "accounts",
+    "axes",  # login lockout: see the security block below
 ]
 
 MIDDLEWARE = [
@@ -50,6 +52,7 @@ MIDDLEWARE = [
     "django.contrib.auth.middleware.AuthenticationMiddleware",
     "django.contrib.messages.middleware.MessageMiddleware",
     "django.middleware.clickjacking.XFrameOptionsMiddleware",
+    "axes.middleware.AxesMiddleware",  # last, as axes asks: turns a lockout into its page
 ]
 
 ROOT_URLCONF = "webapp.urls"
@@ -213,6 +216,31 @@ SPECTACULAR_SETTINGS = {
         "fleet.api.openapi.add_protocol_components",
     ],
 }
+
+# --- Security: login lockout, client addresses behind proxies ----------------------------------
+# Failed logins on every page built on Django's login form (/api-auth/login/, /admin/login/) are
+# counted per user name and per client address in the database (django-axes): after
+# FLEETDECK_LOGIN_FAILURE_LIMIT failures within FLEETDECK_LOGIN_LOCKOUT_S seconds, that name and
+# that address are locked for FLEETDECK_LOGIN_LOCKOUT_S after the last failure (429 and a page
+# saying until when, accounts/lockout.py). Attempts while locked are refused and not counted, so
+# the lock ends when the page says. API tokens are not affected.
+AUTHENTICATION_BACKENDS = [
+    "axes.backends.AxesStandaloneBackend",  # first: refuses a locked-out login before any check
+    "django.contrib.auth.backends.ModelBackend",
+]
+FLEETDECK_LOGIN_FAILURE_LIMIT = env_int("FLEETDECK_LOGIN_FAILURE_LIMIT", 10, minimum=1, maximum=1000)
+FLEETDECK_LOGIN_LOCKOUT_S = env_int("FLEETDECK_LOGIN_LOCKOUT_S", 900, minimum=1, maximum=7 * 24 * 3600)
+AXES_FAILURE_LIMIT = FLEETDECK_LOGIN_FAILURE_LIMIT
+AXES_COOLOFF_TIME = timedelta(seconds=FLEETDECK_LOGIN_LOCKOUT_S)
+AXES_LOCKOUT_PARAMETERS = ["username", "ip_address"]  # each on its own
+AXES_RESET_COOL_OFF_ON_FAILURE_DURING_LOCKOUT = False
+AXES_LOCKOUT_CALLABLE = "accounts.lockout.lockout_response"
+AXES_CLIENT_IP_CALLABLE = "accounts.lockout.client_address"
+AXES_SENSITIVE_PARAMETERS: list[str] = []  # the log names who failed and from where (never a password)
+# Reverse proxies in front of the web processes (docs/deployment.md): the client address, for the
+# lockout and the command throttle, is then taken from X-Forwarded-For as the outermost proxy saw it.
+FLEETDECK_TRUSTED_PROXIES = env_int("FLEETDECK_TRUSTED_PROXIES", 0, minimum=0, maximum=10)
+REST_FRAMEWORK["NUM_PROXIES"] = FLEETDECK_TRUSTED_PROXIES
 
 LOGGING = {
     "version": 1,
