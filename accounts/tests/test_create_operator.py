@@ -8,11 +8,18 @@ from typing import Any
 import pytest
 from django.contrib.auth import authenticate, get_user_model
 from django.core.management import CommandError, call_command
+from django.test import RequestFactory
 
 from accounts.roles import Role, role_of
 from accounts.tokens import user_of_token
 
 pytestmark = pytest.mark.django_db
+
+
+def _login(username: str, password: str) -> Any:
+    """The user these credentials log in, as a login page asks (with its request, which the
+    login lockout needs)."""
+    return authenticate(RequestFactory().post("/api-auth/login/"), username=username, password=password)
 
 
 def _run(*args: str, **env: Any) -> str:
@@ -25,7 +32,7 @@ def test_it_creates_an_operator_with_the_given_password() -> None:
     output = _run("ops", "--password", "a-long-test-password")
     assert "Created operator 'ops'" in output
     assert "a-long-test-password" not in output  # a given password is not echoed
-    user = authenticate(username="ops", password="a-long-test-password")
+    user = _login("ops", "a-long-test-password")
     assert user is not None and role_of(user) is Role.OPERATOR
 
 
@@ -33,26 +40,26 @@ def test_without_a_password_it_generates_one_and_prints_it(monkeypatch: pytest.M
     monkeypatch.delenv("FLEETDECK_OPERATOR_PASSWORD", raising=False)
     output = _run("ops")
     password = output.strip().rsplit(" ", 1)[-1]
-    assert authenticate(username="ops", password=password) is not None
+    assert _login("ops", password) is not None
 
 
 def test_the_password_may_come_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("FLEETDECK_OPERATOR_PASSWORD", "from-the-environment")
     _run("ops")
-    assert authenticate(username="ops", password="from-the-environment") is not None
+    assert _login("ops", "from-the-environment") is not None
 
 
 def test_a_second_run_leaves_the_user_unchanged() -> None:
     _run("ops", "--password", "first-password-here")
     output = _run("ops", "--password", "second-password-here")
     assert "exists; left unchanged" in output
-    assert authenticate(username="ops", password="first-password-here") is not None
+    assert _login("ops", "first-password-here") is not None
 
 
 def test_reset_password_changes_it() -> None:
     _run("ops", "--password", "first-password-here")
     _run("ops", "--password", "second-password-here", "--reset-password")
-    assert authenticate(username="ops", password="second-password-here") is not None
+    assert _login("ops", "second-password-here") is not None
 
 
 def test_it_can_create_an_admin_and_print_a_token() -> None:
