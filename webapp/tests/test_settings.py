@@ -18,7 +18,8 @@ _PRINT = (
     " 'debug': s.DEBUG}))"
 )
 _CONTROLLED = {"DATABASE_URL", "REDIS_URL", "DEBUG", "SECRET_KEY", "DATABASE_POOL", "DATABASE_CONN_MAX_AGE",
-               "FLEETDECK_WS_AUTH_RECHECK_S"}  # fmt: skip
+               "FLEETDECK_WS_AUTH_RECHECK_S", "FLEETDECK_LOGIN_FAILURE_LIMIT", "FLEETDECK_LOGIN_LOCKOUT_S",
+               "FLEETDECK_TRUSTED_PROXIES"}  # fmt: skip
 
 
 def _settings(env: dict[str, str], tmp_path: Path, code: str = _PRINT) -> subprocess.CompletedProcess[str]:
@@ -61,6 +62,43 @@ def test_a_bad_websocket_recheck_period_is_refused_by_name(tmp_path: Path, value
     result = _settings({"FLEETDECK_WS_AUTH_RECHECK_S": value}, tmp_path)
     assert result.returncode != 0
     assert f"FLEETDECK_WS_AUTH_RECHECK_S={value!r}" in result.stderr
+
+
+_PRINT_LOCKOUT = (
+    "import json; from django.conf import settings as s; print(json.dumps({'limit': s.AXES_FAILURE_LIMIT,"
+    " 'lockout_s': s.AXES_COOLOFF_TIME.total_seconds(), 'proxies': s.REST_FRAMEWORK['NUM_PROXIES']}))"
+)
+
+
+def test_the_login_lockout_and_the_proxies_come_from_the_environment(tmp_path: Path) -> None:
+    defaults = _settings({}, tmp_path, _PRINT_LOCKOUT)
+    assert defaults.returncode == 0, defaults.stderr
+    assert json.loads(defaults.stdout) == {"limit": 10, "lockout_s": 900, "proxies": 0}
+    env = {
+        "FLEETDECK_LOGIN_FAILURE_LIMIT": "5",
+        "FLEETDECK_LOGIN_LOCKOUT_S": "3600",
+        "FLEETDECK_TRUSTED_PROXIES": "1",
+    }
+    chosen = _settings(env, tmp_path, _PRINT_LOCKOUT)
+    assert chosen.returncode == 0, chosen.stderr
+    assert json.loads(chosen.stdout) == {"limit": 5, "lockout_s": 3600, "proxies": 1}
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("FLEETDECK_LOGIN_LOCKOUT_S", "0"),
+        ("FLEETDECK_LOGIN_LOCKOUT_S", "15m"),
+        ("FLEETDECK_LOGIN_LOCKOUT_S", "9999999"),
+        ("FLEETDECK_LOGIN_FAILURE_LIMIT", "0"),
+        ("FLEETDECK_LOGIN_FAILURE_LIMIT", "ten"),
+        ("FLEETDECK_TRUSTED_PROXIES", "-1"),
+    ],
+)
+def test_a_bad_lockout_or_proxy_setting_is_refused_by_name(tmp_path: Path, name: str, value: str) -> None:
+    result = _settings({name: value}, tmp_path)
+    assert result.returncode != 0
+    assert f"{name}={value!r}" in result.stderr
 
 
 def test_a_bad_debug_value_is_refused_by_name(tmp_path: Path) -> None:
