@@ -30,6 +30,8 @@ from fleet.domain.events import LogLine, StateChanged, event_to_dict
 #: Redis database of these tests (keys only: pub/sub ignores the database index, hence unique ids).
 REDIS_DB = 5
 ORIGIN = (b"origin", b"http://localhost")
+#: The handshake's own host, as a browser on that origin sends it (fleet.live.origin compares them).
+HOST = (b"host", b"localhost")
 
 
 @pytest.fixture
@@ -74,7 +76,7 @@ def communicator(
 ) -> WebsocketCommunicator:
     from webapp.asgi import application
 
-    sent = [origin] if origin else []
+    sent = [HOST, origin] if origin else [HOST]
     comm = WebsocketCommunicator(
         application, path, headers=[*sent, *(headers or [])], subprotocols=subprotocols
     )
@@ -179,6 +181,26 @@ def test_a_page_of_another_site_is_refused_even_with_a_session(live_redis: str, 
         comm = communicator(headers=[cookie], origin=(b"origin", b"https://evil.example"))
         connected, _ = await comm.connect(timeout=5)
         assert not connected
+
+    run(scenario)
+
+
+@pytest.mark.parametrize(
+    ("origin", "connects"),
+    [("http://localhost:9999", False), ("https://localhost", False), ("http://localhost:80", True)],
+)
+def test_a_page_of_another_port_or_scheme_of_the_same_host_is_refused(
+    live_redis: str, user_with: Callable, origin: str, connects: bool
+) -> None:
+    cookie = session_cookie(user_with(Role.ADMIN))
+
+    async def scenario() -> None:
+        comm = communicator(headers=[cookie], origin=(b"origin", origin.encode()))
+        connected, _ = await comm.connect(timeout=5)
+        assert connected is connects
+        if connected:
+            assert json.loads(await comm.receive_from(timeout=5))["type"] == "snapshot"
+            await comm.disconnect()
 
     run(scenario)
 
