@@ -10,23 +10,45 @@ Every error body has the same shape, ``{"code": ..., "detail": ...}`` plus the e
   ``code`` says why: ``drone_manual_mode``, ``drone_assigned_to_mission`` ...);
 - the fleet client's ``BridgeNotRunning`` (no heartbeat) and ``BridgeTimeout`` (no answer), and an
   unreachable Redis → 503;
+- a body over ``DATA_UPLOAD_MAX_MEMORY_SIZE`` (Django's ``RequestDataTooBig``) → 413, any other
+  request Django refuses as suspicious → 400;
 - every other DRF error (401, 403, 405, 415, 429 ...) keeps its status and headers
   (``WWW-Authenticate``, ``Retry-After``) and gets the common shape.
+
+The body is JSON whatever the endpoint renders on success (the OpenAPI schema's YAML, the docs
+page's HTML), except for the two renderers that show the same body faithfully: the browsable API (a
+browser asking for HTML sees the JSON in its page) and the event log's plain text (``code: detail``).
+
+What Django answers itself on an ``/api/`` path, before or around these views (no route matches,
+an unexpected exception), :func:`django_error_body` words and :mod:`fleet.api.middleware` sends.
 """
 
 from __future__ import annotations
 
+from http import HTTPStatus
 from typing import Any
 
 import redis.exceptions
+from django.conf import settings
 from django.core.exceptions import PermissionDenied as DjangoPermissionDenied
-from django.http import Http404
+from django.core.exceptions import RequestDataTooBig, SuspiciousOperation
+from django.http import Http404, HttpRequest
 from rest_framework import status
-from rest_framework.exceptions import APIException, NotFound, PermissionDenied, ValidationError
+from rest_framework.exceptions import (
+    APIException,
+    MethodNotAllowed,
+    NotFound,
+    ParseError,
+    PermissionDenied,
+    ValidationError,
+)
+from rest_framework.renderers import BrowsableAPIRenderer, JSONRenderer
 from rest_framework.response import Response
 from rest_framework.views import exception_handler
 
 from agent.protocol import ProtocolError
+from agent.protocol.schemas import DRONE_ID_CHARS
+from fleet.api.renderers import PlainTextRenderer
 from fleet.client import BridgeNotRunning, BridgeTimeout
 from fleet.domain.errors import DroneConflict, DroneNotFound
 
@@ -55,6 +77,23 @@ class LiveStateUnavailable(APIException):
     status_code = status.HTTP_503_SERVICE_UNAVAILABLE
     default_code = "live_state_unavailable"
     default_detail = "the live drone state (Redis) cannot be reached"
+
+
+class RequestTooLarge(APIException):
+    """The request body is larger than Django reads into memory (``DATA_UPLOAD_MAX_MEMORY_SIZE``)."""
+
+    status_code = status.HTTP_413_REQUEST_ENTITY_TOO_LARGE
+    default_code = "request_too_large"
+
+    def __init__(self) -> None:
+        limit = settings.DATA_UPLOAD_MAX_MEMORY_SIZE
+        super().__init__(f"the request body is larger than the {limit}-byte limit")
+
+
+class BadRequest(ParseError):
+    """A request Django refuses as malformed or suspicious (its ``SuspiciousOperation``)."""
+
+    default_code = "bad_request"
 
 
 def _field_errors(detail: Any, prefix: str = "") -> dict[str, list[str]]:
@@ -98,9 +137,14 @@ def handle_exception(exc: Exception, context: dict[str, Any]) -> Response | None
         exc = NotFound()
     elif isinstance(exc, DjangoPermissionDenied):
         exc = PermissionDenied()
+    elif isinstance(exc, RequestDataTooBig):
+        exc = RequestTooLarge()
+    elif isinstance(exc, SuspiciousOperation):
+        exc = BadRequest(f"the request was refused: {exc}")
     response = exception_handler(exc, context)
     if response is None or not isinstance(exc, APIException):
         return response  # not ours: Django's 500 handling (and its logging) applies
+    _render_errors_readably(context.get("request"))
     if isinstance(exc, ValidationError):
         errors = _field_errors(exc.detail)
         response.data = {"code": "invalid", "detail": _summary(errors), "errors": errors}
@@ -111,3 +155,39 @@ def handle_exception(exc: Exception, context: dict[str, Any]) -> Response | None
             "detail": str(exc.detail),
         }
     return response
+
+
+def _render_errors_readably(request: Any) -> None:
+    """JSON for an error, unless the negotiated renderer shows the error body as it is."""
+    renderer = getattr(request, "accepted_renderer", None)
+    if isinstance(renderer, (BrowsableAPIRenderer, PlainTextRenderer)):
+        return
+    if isinstance(renderer, JSONRenderer) and renderer.media_type == "application/json":
+        return
+    if request is not None:  # finalize_response renders with the request's renderer
+        request.accepted_renderer = JSONRenderer()
+        request.accepted_media_type = JSONRenderer.media_type
+
+
+#: The codes of the errors Django answers itself (the DRF ones, where they exist).
+_DJANGO_ERROR_CODES = {
+    400: BadRequest.default_code,
+    403: PermissionDenied.default_code,
+    404: NotFound.default_code,
+    405: MethodNotAllowed.default_code,
+    413: RequestTooLarge.default_code,
+    500: "server_error",
+}
+
+
+def django_error_body(request: HttpRequest, status_code: int) -> dict[str, str]:
+    """``{code, detail}`` for an error page Django made for an API path (no DRF view answered)."""
+    code = _DJANGO_ERROR_CODES.get(status_code) or HTTPStatus(status_code).phrase.lower().replace(" ", "_")
+    if status_code == 404 and getattr(request, "resolver_match", None) is None:
+        path = request.path_info if len(request.path_info) <= 100 else f"{request.path_info[:100]}..."
+        detail = f"no API endpoint matches {request.method} {path!r} (drone ids match {DRONE_ID_CHARS})"
+    elif status_code >= 500:
+        detail = "internal server error: the request failed on the server, whose log has the details"
+    else:
+        detail = f"{HTTPStatus(status_code).phrase.lower()}: the request was refused"
+    return {"code": code, "detail": detail}
