@@ -7,7 +7,7 @@ two ORM queries, which cost ~0.58 ms of CPU a request on SQLite, most of it Djan
 SQL. One raw statement, the role a subquery of it, costs ~0.09 ms (measured by
 ``bench/bench_api.py``, see ``docs/performance.md``). On the command endpoint that was a fifth of
 the request's CPU, and every query is one more wait for a CPU on a busy machine. Hashing the key
-adds about a microsecond; a key that is not a key's shape is refused without a query.
+adds microseconds, not a query; a key that is not a key's shape is refused without a query.
 """
 
 from __future__ import annotations
