@@ -7,6 +7,7 @@ import json
 import os
 import re
 import signal
+import stat
 import subprocess
 import sys
 import threading
@@ -63,3 +64,9 @@ def test_the_run_command_serves_the_simulated_fleet_and_stops_everything_on_ctrl
     assert "fleetdeck: stopped" in output
     survivors = [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
     assert survivors == [], output[-4000:]
+    # What the run left on disk is its user's alone, and the private Redis' password was not shown.
+    var = tmp_path / "var"
+    modes = {str(p.relative_to(var)): stat.S_IMODE(p.stat().st_mode) for p in [var, *var.rglob("*")]}
+    assert modes["."] == 0o700 and modes["run"] == 0o700, modes
+    assert {m for name, m in modes.items() if name not in (".", "run")} == {0o600}, modes
+    assert "Redis: redis://:***@127.0.0.1:" in output
