@@ -17,6 +17,8 @@ from django.db import migrations, models
 from django.db.migrations.recorder import MigrationRecorder
 from django.utils.dateparse import parse_datetime
 
+from accounts.migrations._grants import grant_to_admins
+
 LEGACY_TABLE = "authtoken_token"
 
 
@@ -49,19 +51,8 @@ def digest_legacy_tokens(apps, schema_editor):
 
 
 def grant_admin_permissions(apps, schema_editor):
-    from django.contrib.auth.management import create_permissions
-
-    accounts = apps.get_app_config("accounts")
-    accounts.models_module = True
-    create_permissions(accounts, apps=apps, verbosity=0)
-    accounts.models_module = None
-    Group = apps.get_model("auth", "Group")
-    Permission = apps.get_model("auth", "Permission")
-    admin = Group.objects.filter(name="admin").first()
-    if admin is not None:
-        admin.permissions.add(
-            *Permission.objects.filter(content_type__app_label="accounts", content_type__model="apitoken")
-        )
+    actions = ("add", "change", "delete", "view")
+    grant_to_admins(apps, "accounts", [f"{action}_apitoken" for action in actions])
 
 
 class Migration(migrations.Migration):

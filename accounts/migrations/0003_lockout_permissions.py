@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from django.db import migrations
 
+from accounts.migrations._grants import grant_to_admins
+
 PERMISSIONS = (
     ("accessattempt", ("view", "delete")),
     ("accesslog", ("view",)),
@@ -13,23 +15,7 @@ PERMISSIONS = (
 
 
 def grant(apps, schema_editor):
-    from django.contrib.auth.management import create_permissions
-
-    axes = apps.get_app_config("axes")
-    axes.models_module = True
-    create_permissions(axes, apps=apps, verbosity=0)
-    axes.models_module = None
-    Group = apps.get_model("auth", "Group")
-    Permission = apps.get_model("auth", "Permission")
-    admin = Group.objects.filter(name="admin").first()
-    if admin is None:
-        return
-    for model, actions in PERMISSIONS:
-        admin.permissions.add(
-            *Permission.objects.filter(
-                content_type__app_label="axes", codename__in=[f"{action}_{model}" for action in actions]
-            )
-        )
+    grant_to_admins(apps, "axes", [f"{action}_{model}" for model, actions in PERMISSIONS for action in actions])
 
 
 class Migration(migrations.Migration):

@@ -49,6 +49,12 @@ def _fail(path: str, username: str, times: int, address: str = "10.0.0.1", **hea
         assert response.status_code == 200 and not response.logged_in  # the form, with its error
 
 
+def _lock(path: str, username: str, address: str = "10.0.0.1") -> None:
+    """Fail until locked: the failure that reaches the limit already gets the lockout page."""
+    _fail(path, username, LIMIT - 1, address)
+    _assert_locked(_login(path, username, "wrong password", address))
+
+
 def _assert_locked(response: Any) -> None:
     assert response.status_code == 429
     assert not response.logged_in
@@ -71,8 +77,7 @@ def test_below_the_limit_the_right_password_still_logs_in(path: str) -> None:
 @pytest.mark.parametrize("path", LOGIN_PAGES)
 def test_at_the_limit_even_the_right_password_is_refused_with_a_clear_page(path: str) -> None:
     _user("olga", LOGIN_PAGES[path])
-    _fail(path, "olga", LIMIT - 1)
-    _assert_locked(_login(path, "olga", "wrong password"))
+    _lock(path, "olga")
     response = _login(path, "olga", PASSWORD)
     _assert_locked(response)
     assert "as <strong>olga</strong>" in response.content.decode()
@@ -101,8 +106,7 @@ def test_the_address_is_locked_for_every_account_and_other_addresses_are_not(pat
 @pytest.mark.parametrize("path", LOGIN_PAGES)
 def test_the_lock_ends_after_the_lockout_period_and_attempts_meanwhile_do_not_extend_it(path: str) -> None:
     _user("olga", LOGIN_PAGES[path])
-    _fail(path, "olga", LIMIT - 1)
-    _assert_locked(_login(path, "olga", "wrong password"))
+    _lock(path, "olga")
     first_end = int(_login(path, "olga", PASSWORD)["Retry-After"])
     # Time passes (the attempts are made older, in the database): half the period, then the rest.
     AccessAttempt.objects.update(attempt_time=F("attempt_time") - LOCKOUT / 2)
@@ -142,8 +146,7 @@ def test_a_locked_out_users_api_token_keeps_working(settings: Any, redis_url: st
     settings.REDIS_URL = redis_url
     user = _user("olga")
     key = issue_token(user)
-    _fail("/api-auth/login/", "olga", LIMIT - 1)
-    assert _login("/api-auth/login/", "olga", "wrong password").status_code == 429
+    _lock("/api-auth/login/", "olga")
     assert _login("/api-auth/login/", "olga", PASSWORD).status_code == 429
     response = Client().get("/api/drones", HTTP_AUTHORIZATION=f"Token {key}")
     assert response.status_code in (200, 503)  # 503: no bridge runs in this test; not 401 or 429

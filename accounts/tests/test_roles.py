@@ -31,6 +31,8 @@ def test_the_admin_group_may_manage_users_and_tokens() -> None:
         "add_apitoken",
         "delete_apitoken",
         "view_apitoken",
+        "view_accessattempt",  # the login lockout's records: an admin lifts a lock by deleting them
+        "delete_accessattempt",
     } <= codenames
 
 
