@@ -150,3 +150,21 @@ def test_a_locked_out_users_api_token_keeps_working(settings: Any, redis_url: st
     assert _login("/api-auth/login/", "olga", PASSWORD).status_code == 429
     response = Client().get("/api/drones", HTTP_AUTHORIZATION=f"Token {key}")
     assert response.status_code in (200, 503)  # 503: no bridge runs in this test; not 401 or 429
+
+
+def test_an_admin_lifts_a_lock_in_the_django_admin() -> None:
+    _user("olga")
+    _lock("/api-auth/login/", "olga")
+    boss = _user("boss", Role.ADMIN)  # the admin role's permissions, not a superuser's
+    admin = Client()
+    admin.force_login(boss)
+    listing = admin.get("/admin/axes/accessattempt/")
+    assert listing.status_code == 200 and b"olga" in listing.content
+    attempts = [str(pk) for pk in AccessAttempt.objects.values_list("pk", flat=True)]
+    lifted = admin.post(
+        "/admin/axes/accessattempt/",
+        {"action": "delete_selected", "_selected_action": attempts, "post": "yes"},
+    )
+    assert lifted.status_code == 302 and not AccessAttempt.objects.exists()
+    response = _login("/api-auth/login/", "olga", PASSWORD)
+    assert response.status_code == 302 and response.logged_in
