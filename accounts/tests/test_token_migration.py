@@ -33,8 +33,11 @@ def _migrate(target: tuple[str, str]) -> None:
 
 
 @pytest.fixture
-def before_digests(transactional_db: None) -> Iterator[None]:
-    """The accounts app as it was before 0002, with a legacy token table beside it."""
+def before_digests(django_db_serialized_rollback: None, transactional_db: None) -> Iterator[None]:
+    """The accounts app as it was before 0002, with a legacy token table beside it. Migrations
+    need a transactional database; serialized rollback puts back what the data migrations made
+    (as the other transactional tests expect to find it), instead of a flush recreating content
+    types under new ids."""
     _migrate(("accounts", "0001_roles"))
     yield
     with connection.cursor() as cursor:
