@@ -8,6 +8,7 @@ import json
 import os
 import re
 import signal
+import stat
 import subprocess
 import sys
 import threading
@@ -118,3 +119,10 @@ def test_the_run_command_serves_the_fleet_restarts_a_killed_process_and_stops_on
     assert "fleetdeck: stopped (" in output
     survivors = [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
     assert survivors == [], output[-4000:]
+    # What the run left on disk is its user's alone, and the private Redis' password was not shown.
+    var = tmp_path / "var"
+    modes = {str(p.relative_to(var)): stat.S_IMODE(p.stat().st_mode) for p in [var, *var.rglob("*")]}
+    assert modes.pop(".") == 0o700, modes
+    assert "operator.json" in modes and "db.sqlite3" in modes, modes
+    assert set(modes.values()) == {0o600}, modes
+    assert "Redis: redis://:***@127.0.0.1:" in output
