@@ -17,8 +17,6 @@ from agent.mavlink.connection import mavutil
 from agent.mavlink.driver import CommandRejected, GlobalTarget
 from agent.mavlink.link import MavLink
 from agent.mavlink.modes import (
-    PX4_AUTO_LOITER,
-    PX4_MAIN_AUTO,
     PX4_MAIN_OFFBOARD,
     px4_custom_mode,
 )
@@ -43,6 +41,7 @@ class Px4Driver(MavlinkDriver):
         (mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, 2.0),
         (mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 2.0),
         (mavlink.MAVLINK_MSG_ID_HOME_POSITION, 1.0),
+        (mavlink.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, 1.0),
     )
 
     def __init__(self, link: MavLink, *, setpoint_rate_hz: float = 20.0, **options: Any):
@@ -108,11 +107,25 @@ class Px4Driver(MavlinkDriver):
         self._reposition("goto", target)
 
     def hold(self) -> None:
+        """Stop and hold, with DO_REPOSITION and no coordinates: the navigator's pause.
+
+        A reposition runs inside AUTO.LOITER, so switching to AUTO.LOITER would leave a running
+        goto flying on. With latitude, longitude, altitude and yaw all NaN the navigator instead
+        holds where its own jerk-limited braking ends (MPC_ACC_HOR, MPC_JERK_AUTO) with the heading
+        it has: no overshoot and fly-back, as a target at the current position gives at speed,
+        and no turn. A vehicle still taking off holds where it is."""
         self.armed_state("hold")
         self.stop_stream()
-        self._set_mode("hold", PX4_MAIN_AUTO, PX4_AUTO_LOITER)
+        self.link.command_ok(
+            "hold",
+            mavlink.MAV_CMD_DO_REPOSITION,
+            (-1, mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0, NAN, NAN, NAN, NAN),
+            use_int=True,
+            frame=mavlink.MAV_FRAME_GLOBAL,
+        )
 
-    def set_heading(self, heading_deg: float) -> None:
+    def set_heading(self, heading_deg: float, clockwise: bool | None = None) -> None:
+        # DO_REPOSITION's yaw (radians in v1.15) is absolute and flown the shortest way.
         state = self.armed_state("heading")
         here = self.position_of("heading", state)
         self.stop_stream()
