@@ -15,7 +15,7 @@ import time
 from typing import Any
 
 from agent.sim import personalities
-from agent.sim.config import ConfigError, SimConfig, parse_fault
+from agent.sim.config import ConfigError, FaultSpec, SimConfig, parse_fault
 from agent.sim.control import ControlServer
 from agent.sim.faults import FaultError, FaultState
 from agent.sim.transport import TcpServer, UdpLink
@@ -36,6 +36,7 @@ class SimVehicle:
         self.vehicle = Vehicle(index, cfg, cfg.sysid or index % 254 + 1, sim.cfg.seed)
         self.personality = personalities.create(self.vehicle)
         self.faults = FaultState(self.vehicle, cfg.faults, self._link_reset)
+        self.vehicle.request_reboot = lambda: self.faults.apply(FaultSpec("reboot", params={"force": True}))
         self.udp: UdpLink | None = None
         self.tcp: TcpServer | None = None
         self.udp_port = sim.cfg.udp_base + index

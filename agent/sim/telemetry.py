@@ -11,6 +11,7 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from agent.sim import telemetry_sensors, telemetry_status
 from agent.sim.vehicle import Vehicle
 
 M = mavlink
@@ -32,6 +33,7 @@ SENSORS_PRESENT = 0
 for _bit in CHECK_BITS.values():
     SENSORS_PRESENT |= _bit
 PREARM_BIT = M.MAV_SYS_STATUS_PREARM_CHECK
+GEOFENCE_BIT = M.MAV_SYS_STATUS_GEOFENCE
 
 
 def _e7(deg: float) -> int:
@@ -50,11 +52,18 @@ def send_sys_status(v: Vehicle) -> None:
     for name in v.failed_checks():
         health &= ~CHECK_BITS[name]
     present = SENSORS_PRESENT | PREARM_BIT
+    enabled = present
     if not v.personality.arm_refusals():
         health |= PREARM_BIT
+    fence_present, fence_enabled = v.personality.fence_present(), v.personality.fence_enabled()
+    if fence_present:
+        present |= GEOFENCE_BIT
+        health |= GEOFENCE_BIT  # never breached
+    if fence_enabled:
+        enabled |= GEOFENCE_BIT
     b = v.battery
     v.mav.sys_status_send(
-        present, present, health, 250, int(b.voltage_v * 1000), -1, int(b.fraction * 100), 0, 0, 0, 0, 0, 0
+        present, enabled, health, 250, int(b.voltage_v * 1000), -1, int(b.fraction * 100), 0, 0, 0, 0, 0, 0
     )
 
 
@@ -113,12 +122,8 @@ def send_local_position_ned(v: Vehicle) -> None:
 
 
 def send_attitude(v: Vehicle) -> None:
-    k = v.kin
-    c, s = math.cos(k.yaw), math.sin(k.yaw)
-    fwd = k.air_n * c + k.air_e * s
-    right = -k.air_n * s + k.air_e * c
-    # A level-flight lean proportional to the air-relative speed: enough for a believable horizon.
-    v.mav.attitude_send(v.time_boot_ms, 0.03 * right, -0.03 * fwd, math.atan2(s, c), 0.0, 0.0, k.yaw_rate)
+    roll, pitch, yaw = v.attitude()
+    v.mav.attitude_send(v.time_boot_ms, roll, pitch, yaw, 0.0, 0.0, v.kin.yaw_rate)
 
 
 def send_vfr_hud(v: Vehicle) -> None:
@@ -187,4 +192,6 @@ SENDERS: dict[int, Callable[[Vehicle], None]] = {
     M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT: send_position_target_global_int,
     M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: send_gps_global_origin,
     M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: send_autopilot_version,
+    **telemetry_status.SENDERS,
+    **telemetry_sensors.SENDERS,
 }

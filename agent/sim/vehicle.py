@@ -37,7 +37,7 @@ TASK_LAND = "land"
 TASK_RTL = "rtl"
 TASK_VELOCITY = "velocity"
 
-RTL_CLIMB, RTL_RETURN, RTL_LAND = "climb", "return", "land"
+RTL_CLIMB, RTL_RETURN, RTL_LOITER, RTL_LAND = "climb", "return", "loiter", "land"
 
 
 class _Writer:
@@ -76,6 +76,19 @@ class Vehicle:
         self.task = TASK_IDLE
         self.rtl_phase = RTL_CLIMB
         self.rtl_alt = cfg.alt
+        #: RTL: keep the heading on the way home (else face home); seconds over home before landing.
+        self.rtl_keep_heading = False
+        self.rtl_loiter_s = 0.0
+        self.rtl_loiter_until = 0.0
+        #: A takeoff's motors spool up until this sim time before the climb starts.
+        self.takeoff_climb_at = 0.0
+        #: Sim time the vehicle last left the ground since it was armed (-inf: not yet).
+        self.takeoff_at = -math.inf
+        #: Flights since the simulator started (FLIGHT_INFORMATION's flight id).
+        self.flights = 0
+        #: The firmware's land detector confirms a touchdown this long after it (EXTENDED_SYS_STATE
+        #: keeps reporting LANDING meanwhile).
+        self.land_detect_s = 0.0
         self.task_alt = cfg.alt
         self.velocity_until = math.inf
         self.cruise_speed = 5.0
@@ -91,6 +104,8 @@ class Vehicle:
         self.health_failed: dict[str, float] = {}
         self.set_wind(cfg.wind_speed_mps, cfg.wind_direction_deg)
         self.personality = None  # set by personalities.create()
+        #: Reboot the flight controller (the link drops, it boots again); set by the server.
+        self.request_reboot: Callable[[], None] = lambda: None
         self.last_setpoint_at = -math.inf
 
     # --- derived state ------------------------------------------------------------------------
@@ -118,6 +133,8 @@ class Vehicle:
 
     def landed_state(self) -> int:
         if self.kin.on_ground:
+            if self.armed and self.ever_airborne and self.now - self.landed_at < self.land_detect_s:
+                return mavlink.MAV_LANDED_STATE_LANDING
             return mavlink.MAV_LANDED_STATE_ON_GROUND
         if self.task == TASK_TAKEOFF:
             return mavlink.MAV_LANDED_STATE_TAKEOFF
@@ -150,6 +167,15 @@ class Vehicle:
     def heading_deg(self) -> float:
         return math.degrees(self.kin.yaw) % 360.0
 
+    def attitude(self) -> tuple[float, float, float]:
+        """Roll, pitch, yaw in radians: a lean proportional to the air-relative speed, enough for a
+        believable horizon."""
+        k = self.kin
+        c, s = math.cos(k.yaw), math.sin(k.yaw)
+        fwd = k.air_n * c + k.air_e * s
+        right = -k.air_n * s + k.air_e * c
+        return 0.03 * right, -0.03 * fwd, math.atan2(s, c)
+
     def set_wind(self, speed_mps: float, direction_deg: float) -> None:
         """``direction_deg`` is where the wind blows from (meteorological convention)."""
         to = math.radians(direction_deg + 180.0)
@@ -163,6 +189,7 @@ class Vehicle:
         self.armed = True
         self.armed_at = self.now
         self.ever_airborne = False
+        self.takeoff_at = -math.inf
         # Home is set at arming, where the vehicle stands.
         self.home_n, self.home_e, self.home_alt = self.kin.n, self.kin.e, self.alt_amsl
         self.kin.hold_here()
@@ -179,13 +206,16 @@ class Vehicle:
     def _target_d(self, alt_amsl: float) -> float:
         return min(0.0, self.frame.alt0 - alt_amsl)
 
-    def start_takeoff(self, alt_amsl: float) -> None:
+    def start_takeoff(self, alt_amsl: float, spool_s: float = 0.0, climb_mps: float | None = None) -> None:
+        """Climb to ``alt_amsl`` at ``climb_mps`` (default: the takeoff speed) after the motors
+        spooled up for ``spool_s`` on the ground."""
         k = self.kin
         k.hold_here()
         self.task = TASK_TAKEOFF
         self.task_alt = alt_amsl
+        self.takeoff_climb_at = self.now + spool_s
         k.t_d = self._target_d(alt_amsl)
-        k.v_up_limit = self.takeoff_speed
+        k.v_up_limit = climb_mps or self.takeoff_speed
 
     def start_hold(self, brake_accel: float | None = None, brake_delay_s: float = 0.0) -> None:
         """Stop where braking ends and hold (see :meth:`Kinematics.hold_here`), keeping the heading."""
@@ -230,11 +260,14 @@ class Vehicle:
         k.t_n, k.t_e = k.n, k.e
         k.yaw_mode, k.t_yaw = YAW_ANGLE, k.yaw
 
-    def start_rtl(self, return_alt_amsl: float) -> None:
+    def start_rtl(self, return_alt_amsl: float, keep_heading: bool = False, loiter_s: float = 0.0) -> None:
+        """Climb to ``return_alt_amsl`` (never down), fly home (facing it, or ``keep_heading``),
+        wait ``loiter_s`` over home, then land."""
         k = self.kin
         self.task = TASK_RTL
         self.rtl_alt = max(return_alt_amsl, self.alt_amsl)
         self.rtl_phase = RTL_CLIMB
+        self.rtl_keep_heading, self.rtl_loiter_s = keep_heading, loiter_s
         k.hold_here()
         k.t_d = self._target_d(self.rtl_alt)
 
@@ -277,11 +310,16 @@ class Vehicle:
             k.v_down_limit = max(k.t_vd, 0.1)
         elif self.task == TASK_VELOCITY and self.now >= self.velocity_until:
             self.start_hold()
+        elif self.task == TASK_TAKEOFF and k.on_ground:
+            # The motors spool up on the ground before the climb starts.
+            k.t_d = k.d if self.now < self.takeoff_climb_at else self._target_d(self.task_alt)
         was_airborne = not k.on_ground
         before = k.distance_m
         touched = k.step(dt, self.armed)
-        if not k.on_ground:
+        if not k.on_ground and not self.ever_airborne:
             self.ever_airborne = True
+            self.takeoff_at = self.now
+            self.flights += 1
         self.battery.step(dt, self.armed, k.distance_m - before)
         if touched and was_airborne:
             self.landed_at = self.now
@@ -302,13 +340,17 @@ class Vehicle:
         k = self.kin
         if self.rtl_phase == RTL_CLIMB and self.alt_amsl >= self.rtl_alt - 0.3:
             self.rtl_phase = RTL_RETURN
-            self.goto_local(self.home_n, self.home_e, self.rtl_alt, self.cruise_speed, None)
+            yaw = k.yaw if self.rtl_keep_heading else None
+            self.goto_local(self.home_n, self.home_e, self.rtl_alt, self.cruise_speed, yaw)
             self.task = TASK_RTL
         elif (
             self.rtl_phase == RTL_RETURN
             and math.hypot(self.home_n - k.n, self.home_e - k.e) < 0.3
             and k.ground_speed() < 0.3
         ):
+            self.rtl_phase = RTL_LOITER
+            self.rtl_loiter_until = self.now + self.rtl_loiter_s
+        elif self.rtl_phase == RTL_LOITER and self.now >= self.rtl_loiter_until:
             self.rtl_phase = RTL_LAND
             k.h_mode, k.v_mode = H_POSITION, V_VELOCITY
             k.t_n, k.t_e = self.home_n, self.home_e

@@ -19,6 +19,10 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from agent.sim.message_answers import ArduPilotAnswers
+from agent.sim.params import ARDUPILOT_PARAMS
+from agent.sim.personalities.ardupilot_mission import ArduPilotMission
+from agent.sim.personalities.ardupilot_streams import DATA_STREAMS
 from agent.sim.personalities.base import (
     ACCEPTED,
     DENIED,
@@ -56,6 +60,13 @@ GUIDED_TIMEOUT_S = 3.0
 LAND_DISARM_S = 2.0
 #: BRAKE mode's horizontal deceleration (Copter's BRAKE_MODE_DECEL_RATE, 750 cm/s²).
 BRAKE_DECEL_MPS2 = 7.5
+#: A takeoff as measured on SITL 4.7 with default parameters: 0.5 m of height about 4 s after the
+#: NAV_TAKEOFF ACK (motor spool-up and the takeoff controller: this long on the ground, then the
+#: climb's first half metre), then about 1.2 m/s.
+TAKEOFF_SPOOL_S = 3.45
+TAKEOFF_CLIMB_MPS = 1.2
+#: The unsolicited PARAM_VALUEs right after boot (21 in 3 s observed).
+PARAM_BURST = 21
 #: Arm-check texts of the simulator's health checks.
 CHECK_TEXTS = {
     "gps": "PreArm: Need 3D Fix",
@@ -77,19 +88,10 @@ CAPABILITIES = (
     | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
     | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
     | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
 )
-#: REQUEST_DATA_STREAM groups, restricted to the messages we simulate (GCS_Copter stream lists).
-DATA_STREAMS = {
-    M.MAV_DATA_STREAM_EXTENDED_STATUS: (
-        M.MAVLINK_MSG_ID_SYS_STATUS,
-        M.MAVLINK_MSG_ID_GPS_RAW_INT,
-        M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT,
-    ),
-    M.MAV_DATA_STREAM_POSITION: (M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED),
-    M.MAV_DATA_STREAM_EXTRA1: (M.MAVLINK_MSG_ID_ATTITUDE,),
-    M.MAV_DATA_STREAM_EXTRA2: (M.MAVLINK_MSG_ID_VFR_HUD,),
-    M.MAV_DATA_STREAM_EXTRA3: (M.MAVLINK_MSG_ID_BATTERY_STATUS, M.MAVLINK_MSG_ID_EKF_STATUS_REPORT),
-}
 
 
 class ArduPilot(Personality):
@@ -97,29 +99,10 @@ class ArduPilot(Personality):
     NAME = "ardupilot"
     #: Copter's SRn_* defaults are all 0: only the heartbeat is unsolicited.
     STREAMS = {M.MAVLINK_MSG_ID_HEARTBEAT: 1.0}
-    PARAMS = {
-        "SYSID_THISMAV": 1.0,
-        "RTL_ALT": 1500.0,
-        "RTL_ALT_FINAL": 0.0,
-        "WPNAV_SPEED": 500.0,
-        "WPNAV_SPEED_UP": 250.0,
-        "WPNAV_SPEED_DN": 150.0,
-        "WPNAV_ACCEL": 250.0,
-        "PILOT_SPEED_UP": 150.0,
-        "LAND_SPEED": 50.0,
-        "LAND_ALT_LOW": 1000.0,
-        "DISARM_DELAY": 10.0,
-        "ATC_SLEW_YAW": 6000.0,
-        "WP_YAW_BEHAVIOR": 2.0,
-        "GUID_TIMEOUT": 3.0,
-        "ARMING_CHECK": 1.0,
-        "FS_THR_ENABLE": 1.0,
-        "FENCE_ENABLE": 0.0,
-        "TERRAIN_ENABLE": 1.0,
-        "BATT_MONITOR": 4.0,
-        "FRAME_CLASS": 1.0,
-        "FRAME_TYPE": 1.0,
-    }
+    PARAMS = ARDUPILOT_PARAMS
+    ANSWERS = ArduPilotAnswers
+    MISSION_SUPPORT = ArduPilotMission
+    RC_ALWAYS = True
     READY_S = 40.0
     ZERO_POSITION_WITHOUT_ESTIMATE = True
 
@@ -145,6 +128,8 @@ class ArduPilot(Personality):
         self.guided_target: tuple[float, float, float, int] | None = None
         self.param_burst = 0
         self.land_disarm_at = math.inf
+        #: ModeAuto may leave the ground (MISSION_START, or a guided takeoff since the arm).
+        self.auto_armed = False
 
     # --- identity -----------------------------------------------------------------------------
     def heartbeat_fields(self) -> tuple[int, int, int]:
@@ -218,9 +203,11 @@ class ArduPilot(Personality):
         if mode in NEEDS_POSITION and not v.gps_ok:
             self.text(M.MAV_SEVERITY_WARNING, f"Mode change to {MODES[mode]} failed: requires position")
             return False
-        if mode == AUTO and v.armed:
-            self.text(M.MAV_SEVERITY_WARNING, "Mode change to AUTO failed: no mission")
+        if mode == AUTO and not self.mission.can_enter():
+            self.text(M.MAV_SEVERITY_WARNING, "Mode change to AUTO failed: init failed")
             return False
+        if mode == AUTO:
+            self.mission.enter()
         self.mode = mode
         self.guided_target = None
         if v.landed:
@@ -228,7 +215,7 @@ class ArduPilot(Personality):
         if mode == LAND:
             v.start_land()
         elif mode == RTL:
-            v.start_rtl(v.home_alt + self.params["RTL_ALT"] / 100.0)
+            self.fly_rtl()
         elif mode == BRAKE:
             v.start_hold(BRAKE_DECEL_MPS2)
         else:
@@ -247,7 +234,8 @@ class ArduPilot(Personality):
             if not (v.armed and self.mode == GUIDED and v.landed and finite(alt) and alt > 0):
                 return FAILED
             self.guided_target = None
-            v.start_takeoff(v.home_alt + alt)
+            self.start_takeoff(v.home_alt + alt)
+            self.auto_armed = True
             return ACCEPTED
         if c == M.MAV_CMD_NAV_LAND:
             return ACCEPTED if self.set_mode(LAND) else FAILED
@@ -269,7 +257,48 @@ class ArduPilot(Personality):
             return ACCEPTED
         if c == M.MAV_CMD_DO_REPOSITION:
             return self._reposition(cmd)
+        if c == M.MAV_CMD_MISSION_START:
+            return self.mission.mission_start(p)
         return UNSUPPORTED
+
+    def start_takeoff(self, alt_amsl: float) -> None:
+        """Copter's takeoff: the motors spool up, then the climb (see TAKEOFF_SPOOL_S)."""
+        self.v.start_takeoff(alt_amsl, TAKEOFF_SPOOL_S, TAKEOFF_CLIMB_MPS)
+
+    def fly_rtl(self) -> None:
+        """RTL: climb to RTL_ALT, fly home keeping the heading (WP_YAW_BEHAVIOR 2 does not yaw in
+        RTL), loiter RTL_LOIT_TIME over home, land."""
+        p = self.params
+        self.v.start_rtl(
+            self.v.home_alt + p["RTL_ALT"] / 100.0,
+            keep_heading=p["WP_YAW_BEHAVIOR"] in (0, 2),
+            loiter_s=max(p["RTL_LOIT_TIME"], 0) / 1000.0,
+        )
+
+    # --- hooks for the mission ----------------------------------------------------------------
+    def in_mission(self) -> bool:
+        return self.mode == AUTO
+
+    def in_guided(self) -> bool:
+        return self.mode == GUIDED
+
+    def guided_goto(self, lat: float, lon: float, alt: float) -> bool:
+        return self._fly_to(lat, lon, alt, None, 0x0DF8)
+
+    def change_guided_alt(self, alt: float) -> bool:
+        if self.guided_target is None:
+            return False
+        lat, lon, _alt, mask = self.guided_target
+        return self._fly_to(lat, lon, alt, None, mask)
+
+    def disarm_now(self) -> None:
+        self._disarm()
+
+    def fence_present(self) -> bool:
+        return self.params["FENCE_TYPE"] != 0
+
+    def fence_enabled(self) -> bool:
+        return self.params["FENCE_ENABLE"] == 1
 
     def _arm_disarm(self, p: tuple) -> int:
         v = self.v
@@ -295,6 +324,7 @@ class ArduPilot(Personality):
         return FAILED
 
     def _disarm(self) -> None:
+        self.auto_armed = False
         self.v.disarm()
         self.land_disarm_at = math.inf
         self.text(M.MAV_SEVERITY_INFO, "Disarming motors")
@@ -423,11 +453,12 @@ class ArduPilot(Personality):
 
     def tick(self) -> None:
         v = self.v
-        if self.param_burst < len(self.params) and v.now - v.boot_time >= self.param_burst * 0.14:
-            names = list(self.params)
-            self._param_value(names[self.param_burst], self.param_burst)
+        burst = min(PARAM_BURST, len(self.param_store.names))
+        if self.param_burst < burst and v.now - v.boot_time >= self.param_burst * 0.14:
+            self._param_value(self.param_store.names[self.param_burst], self.param_burst)
             self.param_burst += 1
         self.update_origin()
+        self.mission.tick(self.mode == AUTO)
         if (
             v.armed
             and v.landed
@@ -442,7 +473,7 @@ class ArduPilot(Personality):
         v = self.v
         self.text(M.MAV_SEVERITY_INFO, f"SIM Hit ground at {max(v.land_speed_slow, 0.1):.1f} m/s")
         self.guided_target = None
-        if self.mode in (LAND, RTL):
+        if self.mode in (LAND, RTL, AUTO):
             self.land_disarm_at = v.now + LAND_DISARM_S
 
     def on_takeoff_done(self) -> None: ...

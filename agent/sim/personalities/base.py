@@ -12,6 +12,9 @@ import math
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from agent.sim import telemetry
+from agent.sim.message_answers import Answers
+from agent.sim.params import Param, ParamStore
+from agent.sim.personalities.mission_support import MissionSupport
 from agent.sim.streams import StreamTable
 from agent.sim.vehicle import Vehicle
 
@@ -57,7 +60,13 @@ class Personality:
     NAME = "generic"
     #: msg id -> Hz at boot.
     STREAMS: dict[int, float] = {}
-    PARAMS: dict[str, float] = {}
+    #: The firmware's parameters, their defaults and types.
+    PARAMS: tuple[Param, ...] = ()
+    #: Integer parameters travel bytewise in PARAM_VALUE (PX4) rather than converted (ArduPilot).
+    PARAM_BYTEWISE = False
+    #: The firmware's answers to housekeeping commands and its mission support.
+    ANSWERS: type[Answers] = Answers
+    MISSION_SUPPORT: type[MissionSupport] = MissionSupport
     #: Sim seconds after boot before the estimator has a position and pre-arm checks can pass, as
     #: observed on the firmware's SITL; a vehicle's ``ready_after_s`` overrides it.
     READY_S = 35.0
@@ -69,9 +78,11 @@ class Personality:
         vehicle.personality = self
         ready = vehicle.cfg.ready_after_s
         self.ready_s = self.READY_S if ready is None else ready
-        self.params = dict(self.PARAMS)
-        for k, val in param_overrides.items():
-            self.params[k] = float(val)
+        self.param_store = ParamStore(self.PARAMS, self.PARAM_BYTEWISE, param_overrides)
+        #: name -> value, in declaration order; written only through PARAM_SET or ``param_store``.
+        self.params = self.param_store.values
+        self.answers = self.ANSWERS(self)
+        self.mission = self.MISSION_SUPPORT(self)
         self.streams = StreamTable(self.STREAMS, phase_s=(vehicle.index * 0.0137))
         self._due: list[int] = []
         self.configure_vehicle()
@@ -86,6 +97,7 @@ class Personality:
         self.streams.reset(self.v.now)
         #: The estimator set its global origin, and home with it, at its first position after boot.
         self.origin_set = False
+        self.mission.boot()
 
     def heartbeat_fields(self) -> tuple[int, int, int]:
         raise NotImplementedError
@@ -120,6 +132,20 @@ class Personality:
 
     def on_origin_set(self) -> None:
         """The estimator just set its origin and home (ArduPilot announces them)."""
+
+    def in_mission(self) -> bool:
+        """In the firmware's mission mode (PX4 AUTO.MISSION, Copter AUTO)."""
+        return False
+
+    def fence_present(self) -> bool:
+        """SYS_STATUS reports a geofence (never breached in the simulator)."""
+        return False
+
+    def fence_enabled(self) -> bool:
+        return False
+
+    #: RC_CHANNELS are sent without a pilot on the sticks (ArduPilot SITL's simulated RC).
+    RC_ALWAYS = False
 
     # --- shared -------------------------------------------------------------------------------
     def ready(self) -> bool:
@@ -165,71 +191,52 @@ class Personality:
                 return
             cmd = Command(msg)
             src = (msg.get_srcSystem(), msg.get_srcComponent())
-            result = self._common_command(cmd, src)
+            result = self.answers.command(cmd, src)
             if result is None:
                 result = self.handle_command(cmd, src)
             if result is not None and result >= 0:
                 self.ack(cmd.command, result, src)
-        elif mtype == "PARAM_REQUEST_READ":
-            self._param_read(msg)
-        elif mtype == "PARAM_REQUEST_LIST":
-            for i, name in enumerate(self.params):
-                self._param_value(name, i)
-        elif mtype == "PARAM_SET":
-            name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
-            name = name.rstrip("\x00")
-            if name in self.params and finite(msg.param_value):
-                self.params[name] = float(msg.param_value)
-                self.on_param_set(name)
-            if name in self.params:
-                self._param_value(name, list(self.params).index(name))
+        elif mtype in ("PARAM_REQUEST_READ", "PARAM_REQUEST_LIST", "PARAM_SET"):
+            if msg.target_system in (0, self.v.sysid):
+                self._param_message(mtype, msg)
+        elif self.mission.handles(mtype):
+            self.mission.handle(msg)
+        elif mtype == "TIMESYNC":
+            if getattr(msg, "target_system", 0) in (0, self.v.sysid):
+                self.answers.timesync(msg)
         elif mtype != "HEARTBEAT":
             self.handle_other(msg)
 
     def on_param_set(self, name: str) -> None: ...
 
-    def _param_read(self, msg) -> None:
-        names = list(self.params)
+    def _param_message(self, mtype: str, msg) -> None:
+        """PARAM_REQUEST_READ (by index, else by name), PARAM_REQUEST_LIST, PARAM_SET (echoed with
+        the value as stored; ignored as the firmware ignores it, see :mod:`agent.sim.params`)."""
+        store = self.param_store
+        if mtype == "PARAM_REQUEST_LIST":
+            for i, name in enumerate(store.names):
+                self._param_value(name, i)
+            return
         name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
         name = name.rstrip("\x00")
-        if msg.param_index >= 0 and msg.param_index < len(names):
-            self._param_value(names[msg.param_index], msg.param_index)
-        elif name in self.params:
-            self._param_value(name, names.index(name))
+        if mtype == "PARAM_REQUEST_READ":
+            if 0 <= msg.param_index < len(store.names):
+                self._param_value(store.names[msg.param_index], msg.param_index)
+            elif name in store.types:
+                self._param_value(name, store.index(name))
+            return
+        value = store.decode_set(name, msg.param_value, msg.param_type)
+        if value is None:
+            return
+        store.set_value(name, value)
+        self.on_param_set(name)
+        self._param_value(name, store.index(name))
 
     def _param_value(self, name: str, index: int) -> None:
+        store = self.param_store
         self.v.mav.param_value_send(
-            name.encode(), self.params[name], M.MAV_PARAM_TYPE_REAL32, len(self.params), index
+            name.encode(), store.wire_value(name), store.types[name], len(store.names), index
         )
-
-    def _common_command(self, cmd: Command, src: tuple[int, int]) -> int | None:
-        """Commands both firmwares answer the same way; None: not handled here."""
-        c, p = cmd.command, cmd.p
-        now = self.v.now
-        if c == M.MAV_CMD_SET_MESSAGE_INTERVAL:
-            msg_id = int(p[0])
-            if msg_id not in telemetry.SENDERS or not finite(p[1]):
-                return DENIED
-            self.streams.set_interval_us(msg_id, p[1], now)
-            return ACCEPTED
-        if c == M.MAV_CMD_GET_MESSAGE_INTERVAL:
-            msg_id = int(p[0])
-            self.v.mav.message_interval_send(msg_id, self.streams.interval_us(msg_id))
-            return ACCEPTED
-        if c == M.MAV_CMD_REQUEST_MESSAGE:
-            msg_id = int(p[0]) if finite(p[0]) else -1
-            sender = telemetry.SENDERS.get(msg_id)
-            if sender is None:
-                return UNSUPPORTED
-            # The firmware acks first, then sends the message.
-            self.ack(c, ACCEPTED, src)
-            sender(self.v)
-            return -1
-        if c == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-            self.ack(c, ACCEPTED, src)
-            self.send_autopilot_version()
-            return -1
-        return None
 
     def forget_setpoints(self) -> None:
         self.v.last_setpoint_at = -math.inf

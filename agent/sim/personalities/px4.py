@@ -22,10 +22,13 @@ ACK results mirror PX4 Commander (src/modules/commander/Commander.cpp, ``handle_
 from __future__ import annotations
 
 import math
+import struct
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from agent.mavlink import libevents
+from agent.sim.message_answers import Px4Answers
+from agent.sim.params import PX4_PARAMS
 from agent.sim.personalities.base import (
     ACCEPTED,
     TEMPORARILY_REJECTED,
@@ -35,6 +38,7 @@ from agent.sim.personalities.base import (
     finite,
 )
 from agent.sim.personalities.px4_health import CHECK_EVENTS, EventSender, HealthReport, check_events
+from agent.sim.personalities.px4_mission import Px4Mission
 from agent.sim.personalities.setpoints import apply_attitude, apply_local_ned
 
 M = mavlink
@@ -52,7 +56,14 @@ SUB_NAMES = {
     LAND: "LAND",
 }
 MANUAL_MODES = (MANUAL, ALTCTL, POSCTL, ACRO, STABILIZED)
-FW_VERSION = (1 << 24) | (14 << 16) | (0 << 8) | 255  # v1.14.0 official
+FW_VERSION = (1 << 24) | (15 << 16) | (2 << 8) | 255  # v1.15.2 official
+#: flight_custom_version is the git hash as a little-endian 64-bit number (px4_firmware_version_binary):
+#: clients print it back as the hash, and MAVSDK reads its first three bytes as a "vendor version".
+GIT_HASH = 0x5D4C3B2A1F0E9D8C
+GIT_HASH_BYTES = list(struct.pack("<Q", GIT_HASH))
+#: The land detector confirms a touchdown this long after it; calibrated so that a LAND from 5 m
+#: ends in the automatic disarm about 16 s after the command, as measured on v1.15 SITL (SIH).
+LAND_DETECT_S = 6.5
 #: A COMMAND_INT whose x and y both hold this is a NaN sent as an integer: PX4 answers DENIED.
 NAN_AS_INT = 0x7FF80000
 #: The delay phase of PX4's braking distance, ``accel_delay_max / jerk`` with accel_delay_max
@@ -67,6 +78,9 @@ CAPABILITIES = (
     | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
     | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
     | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
 )
 
 
@@ -84,26 +98,13 @@ class Px4(Personality):
         M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
         M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
         M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
+        M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
     }
     READY_S = 35.0
-    PARAMS = {
-        "MIS_TAKEOFF_ALT": 2.5,
-        "RTL_RETURN_ALT": 60.0,
-        "COM_DISARM_LAND": 2.0,
-        "COM_DISARM_PRFLT": 10.0,
-        "COM_OF_LOSS_T": 1.0,
-        "MPC_XY_CRUISE": 5.0,
-        "MPC_XY_VEL_MAX": 12.0,
-        "MPC_ACC_HOR": 3.0,
-        "MPC_JERK_AUTO": 4.0,
-        "MPC_Z_VEL_MAX_UP": 3.0,
-        "MPC_Z_VEL_MAX_DN": 1.5,
-        "MPC_TKO_SPEED": 1.5,
-        "MPC_LAND_SPEED": 0.7,
-        "MPC_LAND_ALT2": 5.0,
-        "MPC_YAWRAUTO_MAX": 45.0,
-        "NAV_ACC_RAD": 2.0,
-    }
+    PARAMS = PX4_PARAMS
+    PARAM_BYTEWISE = True
+    ANSWERS = Px4Answers
+    MISSION_SUPPORT = Px4Mission
 
     def configure_vehicle(self) -> None:
         p, v = self.params, self.v
@@ -116,6 +117,7 @@ class Px4(Personality):
         v.takeoff_speed = p["MPC_TKO_SPEED"]
         v.land_speed_fast, v.land_speed_slow = p["MPC_Z_VEL_MAX_DN"], p["MPC_LAND_SPEED"]
         v.land_slow_alt = p["MPC_LAND_ALT2"]
+        v.land_detect_s = LAND_DETECT_S
 
     def on_param_set(self, name: str) -> None:
         self.configure_vehicle()
@@ -159,7 +161,17 @@ class Px4(Personality):
 
     def send_autopilot_version(self) -> None:
         self.v.mav.autopilot_version_send(
-            CAPABILITIES, FW_VERSION, 0, 0, 0, list(b"5d4c3b2a"), [0] * 8, [0] * 8, 0x26AC, 0x11, self.v.sysid
+            CAPABILITIES,
+            FW_VERSION,
+            FW_VERSION,
+            0,
+            0,
+            GIT_HASH_BYTES,
+            GIT_HASH_BYTES,
+            [0] * 8,
+            0x26AC,
+            0x11,
+            self.v.sysid,
         )
 
     def arm_refusals(self) -> list[str]:
@@ -184,6 +196,8 @@ class Px4(Personality):
         if main == OFFBOARD and v.now - v.last_setpoint_at > self.params["COM_OF_LOSS_T"]:
             self.text(M.MAV_SEVERITY_CRITICAL, "Switching to Offboard is currently not possible")
             return TEMPORARILY_REJECTED
+        if main == AUTO and sub == MISSION:
+            return self._enter_mission()
         if main == AUTO and sub not in (TAKEOFF, LOITER, RTL, LAND):
             self.text(M.MAV_SEVERITY_CRITICAL, "Unsupported auto mode")
             return TEMPORARILY_REJECTED
@@ -201,6 +215,36 @@ class Px4(Personality):
             self._apply_setpoint()
         elif not v.landed:
             self.brake_hold()
+        return ACCEPTED
+
+    def _enter_mission(self) -> int:
+        if not self.mission.has_mission():
+            self.text(M.MAV_SEVERITY_CRITICAL, "Switching to Mission is currently not possible")
+            return TEMPORARILY_REJECTED
+        self.main, self.sub = AUTO, MISSION
+        self.mission.enter()
+        return ACCEPTED
+
+    def in_mission(self) -> bool:
+        return self.main == AUTO and self.sub == MISSION
+
+    def mission_return(self) -> None:
+        """A mission's return item: AUTO.RTL, as NAV_RETURN_TO_LAUNCH."""
+        self.main, self.sub = AUTO, RTL
+        self.text(M.MAV_SEVERITY_INFO, "Returning to launch")
+        self._start_rtl()
+
+    def _mission_start(self, p: tuple) -> int:
+        """MISSION_START: AUTO.MISSION and arm, with a mission and a valid first item."""
+        count = self.mission.protocol.count(0)
+        if not self.mission.has_mission():
+            self.text(M.MAV_SEVERITY_CRITICAL, "Mission start denied! No valid mission")
+            return M.MAV_RESULT_DENIED
+        if not (finite(p[0]) and -1 <= p[0] < count):
+            return M.MAV_RESULT_DENIED
+        if self._set_mode(AUTO, MISSION) != ACCEPTED or self._arm_disarm((1.0, 0.0)) != ACCEPTED:
+            self.text(M.MAV_SEVERITY_CRITICAL, "Mission start denied")
+            return TEMPORARILY_REJECTED
         return ACCEPTED
 
     def _takeoff(self, alt_amsl: float) -> int:
@@ -248,10 +292,10 @@ class Px4(Personality):
         if c == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
             if v.rc_active:
                 return TEMPORARILY_REJECTED
-            self.main, self.sub = AUTO, RTL
-            self.text(M.MAV_SEVERITY_INFO, "Returning to launch")
-            self._start_rtl()
+            self.mission_return()
             return ACCEPTED
+        if c == M.MAV_CMD_MISSION_START:
+            return self._mission_start(p)
         if c == M.MAV_CMD_DO_REPOSITION:
             return self._reposition(cmd)
         if c == M.MAV_CMD_DO_CHANGE_SPEED:
@@ -367,11 +411,12 @@ class Px4(Personality):
         p = self.params
         self.update_origin()
         self.health.update(self.failing_checks(), v.now)
+        self.mission.tick(self.in_mission())
         if v.armed and v.landed:
             if not v.ever_airborne and v.now - v.armed_at > p["COM_DISARM_PRFLT"] > 0:
                 v.disarm()
                 self.text(M.MAV_SEVERITY_INFO, "Disarmed by auto preflight disarming")
-            elif v.ever_airborne and v.now - v.landed_at > p["COM_DISARM_LAND"] > 0:
+            elif v.ever_airborne and v.now - v.landed_at - v.land_detect_s > p["COM_DISARM_LAND"] > 0:
                 v.disarm()
                 self.text(M.MAV_SEVERITY_INFO, "Disarmed by landing")
         if self.main == OFFBOARD and v.now - v.last_setpoint_at > p["COM_OF_LOSS_T"]:

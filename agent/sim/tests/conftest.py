@@ -93,6 +93,25 @@ class Client:
         self.conn.mav.command_int_send(self.sysid, 1, frame, command, 0, 0, p1, p2, p3, p4, x, y, z)
         return self.ack(command, timeout)
 
+    def request(self, msg_id: int, *params: float, timeout: float = 3.0) -> tuple[int | None, object]:
+        """REQUEST_MESSAGE: (the ACK's result, the message or None), in whichever order they come
+        (PX4 sends the message first, ArduPilot the ACK)."""
+        self.conn.mav.command_long_send(
+            self.sysid, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, msg_id, *params, *[0.0] * (6 - len(params))
+        )
+        result, found = None, None
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and (result is None or (found is None and result == 0)):
+            msg = self.conn.recv_match(blocking=True, timeout=0.1)
+            if msg is None:
+                continue
+            self._keep(msg)
+            if msg.get_type() == "COMMAND_ACK" and msg.command == M.MAV_CMD_REQUEST_MESSAGE:
+                result = msg.result
+            elif msg.get_msgId() == msg_id:
+                found = msg
+        return result, found
+
     def ack(self, command: int, timeout: float = 3.0) -> int | None:
         msg = self.wait("COMMAND_ACK", lambda m: m.command == command, timeout)
         return None if msg is None else msg.result

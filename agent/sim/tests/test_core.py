@@ -33,6 +33,8 @@ def scripted_flight(seed: int) -> list[tuple[float, float, float, float]]:
             sim.step(cfg.step_s)
             if i % 25 == 0:
                 path.append((round(sim.now, 3), v.kin.n, v.kin.e, v.alt_amsl))
+                while listen.recv_match(blocking=False) is not None:
+                    pass  # keep the socket's buffer from overflowing (and dropping the next ACK)
 
     def send(command: int, *p: float) -> None:
         listen.mav.command_long_send(1, 1, command, 0, *p, *[0.0] * (7 - len(p)))

@@ -77,8 +77,8 @@ def test_it_sends_no_position_and_refuses_arming_until_the_estimator_is_ready(ma
     gpi = c.wait("GLOBAL_POSITION_INT", timeout=3)
     assert gpi is not None and gpi.time_boot_ms >= 8000
     assert c.wait("HOME_POSITION", timeout=3) is not None
-    assert c.long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN) == M.MAV_RESULT_ACCEPTED
-    origin = c.wait("GPS_GLOBAL_ORIGIN")
+    result, origin = c.request(M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
+    assert result == M.MAV_RESULT_ACCEPTED
     assert (origin.latitude, origin.altitude) == (round(40.633490 * 1e7), round(HOME_ALT * 1000))
     assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
 
@@ -213,15 +213,18 @@ def test_it_returns_at_least_ten_metres_above_home_then_lands_and_disarms(make_s
     assert st["landed"] and c.text("Disarmed by landing")
 
 
-def test_it_lands_with_nav_land_and_disarms_two_seconds_after_touchdown(make_sim):
+def test_it_lands_with_nav_land_and_disarms_about_16_s_after_the_command_from_5_m(make_sim):
     _sim, c = make_sim("px4")
-    armed_in_air(c, 3.0)
+    armed_in_air(c, 5.0)
+    commanded = c.state()["sim_time_s"]
     assert c.long(M.MAV_CMD_NAV_LAND) == M.MAV_RESULT_ACCEPTED
     st = c.until(lambda s: s["landed"], 10)
-    touchdown = st["sim_time_s"]
     assert st["armed"] and st["mode"] == "AUTO.LAND"
-    st = c.until(lambda s: not s["armed"], 5)
-    assert 1.8 < st["sim_time_s"] - touchdown < 2.6
+    # The land detector takes its time: the vehicle still says LANDING on the ground.
+    assert st["landed_state"] == "landing"
+    st = c.until(lambda s: not s["armed"], 15)
+    assert 14.5 < st["sim_time_s"] - commanded < 17.5
+    assert st["landed_state"] == "on_ground"
 
 
 def test_it_disarms_ten_seconds_after_arming_if_it_never_takes_off(make_sim):
@@ -318,7 +321,8 @@ def test_it_honours_message_intervals_and_request_message(make_sim):
     msgs = [c.wait("LOCAL_POSITION_NED") for _ in range(5)]
     dt_ms = (msgs[-1].time_boot_ms - first.time_boot_ms) / 5
     assert 190 <= dt_ms <= 210
-    assert c.long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION) == 0
-    ver = c.wait("AUTOPILOT_VERSION")
+    result, ver = c.request(M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+    assert result == 0
     assert ver.flight_sw_version >> 24 == 1 and ver.capabilities & M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-    assert c.long(M.MAV_CMD_REQUEST_MESSAGE, 9999) == M.MAV_RESULT_UNSUPPORTED
+    # A message PX4 has no stream for is denied.
+    assert c.long(M.MAV_CMD_REQUEST_MESSAGE, 9999) == M.MAV_RESULT_DENIED
