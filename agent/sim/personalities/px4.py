@@ -59,7 +59,7 @@ MANUAL_MODES = (MANUAL, ALTCTL, POSCTL, ACRO, STABILIZED)
 FW_VERSION = (1 << 24) | (15 << 16) | (2 << 8) | 255  # v1.15.2 official
 #: flight_custom_version is the git hash as a little-endian 64-bit number (px4_firmware_version_binary):
 #: clients print it back as the hash, and MAVSDK reads its first three bytes as a "vendor version".
-GIT_HASH = 0x5D4C3B2A1F0E9D8C
+GIT_HASH = 0x5D4C3B2A1F9E8D7C
 GIT_HASH_BYTES = list(struct.pack("<Q", GIT_HASH))
 #: The land detector confirms a touchdown this long after it; calibrated so that a LAND from 5 m
 #: ends in the automatic disarm about 16 s after the command, as measured on v1.15 SITL (SIH).

@@ -76,6 +76,10 @@ def test_sim_time_runs_at_wall_time_times_the_speedup(make_sim):
             beats += 1
     elapsed_sim = c.state()["sim_time_s"] - t0_sim
     wall = time.monotonic() - t0
+    # Heartbeats sent before that answer are already in the socket (loopback): a busy client
+    # may not have read them yet.
+    while (msg := c.conn.recv_match(blocking=False)) is not None:
+        beats += msg.get_type() == "HEARTBEAT"
     assert abs(elapsed_sim / wall - 20.0) < 3.0
     # 1 Hz of sim time (~20 Hz of wall time), counted against the sim time that passed: the
     # simulator catches up after a late turn, heartbeats included.
