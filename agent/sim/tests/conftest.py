@@ -196,3 +196,80 @@ def make_sim() -> Iterator[Callable[..., tuple[Simulator, Client]]]:
     for sim, client in made:
         client.close()
         sim.stop()
+
+
+class SteppedSim:
+    """The simulator stepped by hand in sim time, its vehicle 0 driven over real UDP: timings are
+    measured in simulated seconds, independent of the machine's load."""
+
+    def __init__(self, autopilot: str, ready_after_s: float = READY_S, **vehicle):
+        self.listen = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=255)
+        port = self.listen.port.getsockname()[1]
+        cfg_vehicle = replace(default_fleet(1, autopilot, ready_after_s=ready_after_s)[0], **vehicle)
+        self.cfg = replace(SimConfig(), vehicles=(cfg_vehicle,), udp_base=port, tcp_base=0)
+        self.sim = Simulator(self.cfg)
+        self.sim.open()
+        self.v = self.sim.vehicles[0].vehicle
+        self.p = self.sim.vehicles[0].personality
+        #: Every message received, in order.
+        self.received: list = []
+
+    @property
+    def now(self) -> float:
+        return self.sim.now
+
+    def run(self, seconds: float, until: Callable[[], bool] | None = None) -> bool:
+        """Step ``seconds`` of sim time, or until ``until()`` holds (True if it did)."""
+        for _ in range(round(seconds / self.cfg.step_s)):
+            self.sim.step(self.cfg.step_s)
+            self.sim.service(0.0)
+            self.pump()
+            if until is not None and until():
+                return True
+        return until is None
+
+    def pump(self) -> None:
+        while (msg := self.listen.recv_match(blocking=False)) is not None:
+            self.received.append(msg)
+
+    def send(self, build: Callable) -> None:
+        """``build(mav)`` sends one message; it is handled before the next step."""
+        build(self.listen.mav)
+        self.sim.service(0.5)  # waits for the datagram (loopback: at once)
+        self.pump()
+
+    def long(self, command: int, *p: float) -> int | None:
+        start = len(self.received)
+        self.send(lambda mav: mav.command_long_send(1, 1, command, 0, *p, *[0.0] * (7 - len(p))))
+        self.run(0.2, lambda: self.ack_of(command, start) is not None)
+        return self.ack_of(command, start)
+
+    def ack_of(self, command: int, since: int = 0) -> int | None:
+        for msg in self.received[since:]:
+            if msg.get_type() == "COMMAND_ACK" and msg.command == command:
+                return msg.result
+        return None
+
+    def of_type(self, mtype: str, since: int = 0) -> list:
+        return [m for m in self.received[since:] if m.get_type() == mtype]
+
+    def texts(self, since: int = 0) -> list[str]:
+        return [m.text for m in self.of_type("STATUSTEXT", since)]
+
+    def close(self) -> None:
+        self.listen.close()
+        self.sim.close()
+
+
+@pytest.fixture
+def stepped() -> Iterator[Callable[..., SteppedSim]]:
+    made: list[SteppedSim] = []
+
+    def factory(autopilot: str, **kw) -> SteppedSim:
+        s = SteppedSim(autopilot, **kw)
+        made.append(s)
+        return s
+
+    yield factory
+    for s in made:
+        s.close()
