@@ -296,10 +296,11 @@ class MissionRunner:
         self._goto_seq(self.seq + 1)
 
     def _goto_seq(self, seq: int) -> None:
-        self.seq, self.phase = seq, "start"
-        if self._current_item() is None:
+        """Make ``seq`` current; past the last item the mission ends there (current stays last)."""
+        if not self.first_seq <= seq < self.first_seq + len(self.host.mission_items()):
             self._finish()
             return
+        self.seq, self.phase = seq, "start"
         self.host.current_changed(seq)
 
     def _finish(self) -> None:

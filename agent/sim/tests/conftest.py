@@ -213,6 +213,8 @@ class SteppedSim:
         self.p = self.sim.vehicles[0].personality
         #: Every message received, in order.
         self.received: list = []
+        # The client learns where to send from the vehicle's first messages.
+        self.run(1.1, lambda: bool(self.received))
 
     @property
     def now(self) -> float:
