@@ -155,6 +155,11 @@ class Answers:
 
     def motor_test_finished(self) -> None: ...
 
+    def tick(self) -> None:
+        """Ends a motor test on time."""
+        if self.motor_test[0]:
+            self.motor_under_test()
+
     # --- time sync ----------------------------------------------------------------------------
     def timesync(self, msg) -> None:
         if msg.tc1 != 0:

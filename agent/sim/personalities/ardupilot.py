@@ -459,6 +459,7 @@ class ArduPilot(Personality):
             self.param_burst += 1
         self.update_origin()
         self.mission.tick(self.mode == AUTO)
+        self.answers.tick()
         if (
             v.armed
             and v.landed

@@ -412,6 +412,7 @@ class Px4(Personality):
         self.update_origin()
         self.health.update(self.failing_checks(), v.now)
         self.mission.tick(self.in_mission())
+        self.answers.tick()
         if v.armed and v.landed:
             if not v.ever_airborne and v.now - v.armed_at > p["COM_DISARM_PRFLT"] > 0:
                 v.disarm()
