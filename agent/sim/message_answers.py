@@ -38,6 +38,20 @@ AP_MOTOR_TEST_MAX_S = 600.0
 HOME_INTERVAL_US = 2_000_000
 
 
+#: The housekeeping commands and the method answering each.
+COMMANDS = {
+    M.MAV_CMD_SET_MESSAGE_INTERVAL: "set_interval",
+    M.MAV_CMD_GET_MESSAGE_INTERVAL: "get_interval",
+    M.MAV_CMD_REQUEST_MESSAGE: "request_message",
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: "capabilities",
+    M.MAV_CMD_GET_HOME_POSITION: "get_home",
+    M.MAV_CMD_DO_SET_HOME: "do_set_home",
+    M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: "preflight_reboot",
+    M.MAV_CMD_DO_MOTOR_TEST: "motor_test",
+    M.MAV_CMD_DO_SET_MISSION_CURRENT: "set_mission_current",
+}
+
+
 def ids(*names: str) -> frozenset[int]:
     """Message ids by name (PROTOCOL_VERSION is not in pymavlink's dialect)."""
     extra = {"PROTOCOL_VERSION": wire.MAVLINK_MSG_ID_PROTOCOL_VERSION}
@@ -60,12 +74,12 @@ class Answers:
         self.p = personality
         self.v = personality.v
         #: Motor under test and until when (sim seconds); 0: none.
-        self.motor_test = (0, 0.0)
+        self._motor_test = (0, 0.0)
 
     def command(self, cmd, src: tuple[int, int]) -> int | None:
         """The MAV_RESULT for ``cmd``, ANSWERED, or None when it is not a housekeeping command."""
-        handler = self.HANDLERS.get(cmd.command)
-        return None if handler is None else handler(self, cmd, src)
+        name = COMMANDS.get(cmd.command)
+        return None if name is None else getattr(self, name)(cmd, src)
 
     # --- streams and requests -----------------------------------------------------------------
     def known(self, msg_id: int) -> bool:
@@ -142,13 +156,13 @@ class Answers:
         self.v.request_reboot()
 
     def start_motor_test(self, motor: int, seconds: float) -> None:
-        self.motor_test = (motor, self.v.now + seconds)
+        self._motor_test = (motor, self.v.now + seconds)
 
     def motor_under_test(self) -> int:
         """The motor (1-based) a motor test spins now, 0 when none."""
-        motor, until = self.motor_test
+        motor, until = self._motor_test
         if motor and self.v.now >= until:
-            self.motor_test = (0, 0.0)
+            self._motor_test = (0, 0.0)
             self.motor_test_finished()
             return 0
         return motor
@@ -157,7 +171,7 @@ class Answers:
 
     def tick(self) -> None:
         """Ends a motor test on time."""
-        if self.motor_test[0]:
+        if self._motor_test[0]:
             self.motor_under_test()
 
     # --- time sync ----------------------------------------------------------------------------
@@ -170,7 +184,20 @@ class Answers:
     def send_timesync(self, now_ns: int, msg) -> None:
         raise NotImplementedError
 
-    HANDLERS: dict = {}
+    def get_home(self, cmd, src) -> int:
+        raise NotImplementedError
+
+    def do_set_home(self, cmd, src) -> int:
+        raise NotImplementedError
+
+    def preflight_reboot(self, cmd, src) -> int:
+        raise NotImplementedError
+
+    def motor_test(self, cmd, src) -> int:
+        raise NotImplementedError
+
+    def set_mission_current(self, cmd, src) -> int:
+        raise NotImplementedError
 
 
 class Px4Answers(Answers):
@@ -249,18 +276,6 @@ class Px4Answers(Answers):
     def send_timesync(self, now_ns: int, msg) -> None:
         reply = M.MAVLink_timesync_message(now_ns, msg.ts1)
         self.v.mav.send(wire.with_extensions(reply, "BB", msg.get_srcSystem(), msg.get_srcComponent()))
-
-    HANDLERS = {
-        M.MAV_CMD_SET_MESSAGE_INTERVAL: set_interval,
-        M.MAV_CMD_GET_MESSAGE_INTERVAL: Answers.get_interval,
-        M.MAV_CMD_REQUEST_MESSAGE: Answers.request_message,
-        M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: Answers.capabilities,
-        M.MAV_CMD_GET_HOME_POSITION: get_home,
-        M.MAV_CMD_DO_SET_HOME: do_set_home,
-        M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: preflight_reboot,
-        M.MAV_CMD_DO_MOTOR_TEST: motor_test,
-        M.MAV_CMD_DO_SET_MISSION_CURRENT: set_mission_current,
-    }
 
 
 class ArduPilotAnswers(Answers):
@@ -352,7 +367,7 @@ class ArduPilotAnswers(Answers):
         if not v.landed:
             self.p.text(M.MAV_SEVERITY_CRITICAL, "Motor Test: vehicle not landed")
             return FAILED
-        if not self.motor_test[0]:
+        if not self._motor_test[0]:
             self.p.text(M.MAV_SEVERITY_INFO, "starting motor test")
         seconds = min(p[3], AP_MOTOR_TEST_MAX_S) if _finite(p[3]) and p[3] > 0 else 0.0
         self.start_motor_test(max(1, round(p[0])) if _finite(p[0]) else 1, seconds)
@@ -371,15 +386,3 @@ class ArduPilotAnswers(Answers):
 
     def send_timesync(self, now_ns: int, msg) -> None:
         self.v.mav.timesync_send(now_ns, msg.ts1)
-
-    HANDLERS = {
-        M.MAV_CMD_SET_MESSAGE_INTERVAL: set_interval,
-        M.MAV_CMD_GET_MESSAGE_INTERVAL: Answers.get_interval,
-        M.MAV_CMD_REQUEST_MESSAGE: Answers.request_message,
-        M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: Answers.capabilities,
-        M.MAV_CMD_GET_HOME_POSITION: get_home,
-        M.MAV_CMD_DO_SET_HOME: do_set_home,
-        M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: preflight_reboot,
-        M.MAV_CMD_DO_MOTOR_TEST: motor_test,
-        M.MAV_CMD_DO_SET_MISSION_CURRENT: set_mission_current,
-    }
