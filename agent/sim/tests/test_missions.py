@@ -186,3 +186,16 @@ def test_ardupilot_guided_goto_by_a_mission_item_with_current_2(stepped):
     s.send(goto)
     assert s.of_type("MISSION_ACK")[-1].type == M.MAV_MISSION_ACCEPTED
     assert s.run(30, lambda: math.hypot(s.v.kin.n - 30, s.v.kin.e) < 0.5 and abs(s.v.relative_alt - 7) < 0.3)
+
+
+def test_mission_set_current_is_confirmed_by_mission_current_or_refused_in_a_statustext(stepped):
+    s = stepped("px4")
+    assert upload(s, [(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 5), (M.MAV_CMD_NAV_WAYPOINT, 15, 0, 5)]) == 0
+    start = len(s.received)
+    s.send(lambda mav: mav.mission_set_current_send(1, 1, 1))
+    assert s.of_type("MISSION_CURRENT", start)[-1].seq == 1
+    s.send(lambda mav: mav.mission_set_current_send(1, 1, 5))
+    assert "WPM: WP CURR CMD: Not in list" in s.texts(start)
+    s.send(lambda mav: mav.mission_clear_all_send(1, 1, 0))
+    assert s.of_type("MISSION_ACK", start)[-1].type == M.MAV_MISSION_ACCEPTED
+    assert s.p.mission.protocol.count(0) == 0
