@@ -33,6 +33,8 @@ def scripted_flight(seed: int) -> list[tuple[float, float, float, float]]:
             sim.step(cfg.step_s)
             if i % 25 == 0:
                 path.append((round(sim.now, 3), v.kin.n, v.kin.e, v.alt_amsl))
+                while listen.recv_match(blocking=False) is not None:
+                    pass  # keep the socket's buffer from overflowing (and dropping the next ACK)
 
     def send(command: int, *p: float) -> None:
         listen.mav.command_long_send(1, 1, command, 0, *p, *[0.0] * (7 - len(p)))
@@ -74,6 +76,10 @@ def test_sim_time_runs_at_wall_time_times_the_speedup(make_sim):
             beats += 1
     elapsed_sim = c.state()["sim_time_s"] - t0_sim
     wall = time.monotonic() - t0
+    # Heartbeats sent before that answer are already in the socket (loopback): a busy client
+    # may not have read them yet.
+    while (msg := c.conn.recv_match(blocking=False)) is not None:
+        beats += msg.get_type() == "HEARTBEAT"
     assert abs(elapsed_sim / wall - 20.0) < 3.0
     # 1 Hz of sim time (~20 Hz of wall time), counted against the sim time that passed: the
     # simulator catches up after a late turn, heartbeats included.
