@@ -1,0 +1,1 @@
+"""The mission sandbox: the compile policy, the pipe protocol, the child process and its limits."""
