@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 from fleet.domain.env import env_float, env_fraction, env_int
 from missions.engine.causes import Cause, MissionStatus
+from missions.sandbox.policy import SourceProblem
 
 if TYPE_CHECKING:
     from fleet.client import FleetClient
@@ -126,21 +127,6 @@ class MissionSpec:
             return None
         found = self.block_map.get(line)
         return found if found is not None else self.block_map.get(str(line))
-
-
-@dataclass(frozen=True)
-class SourceProblem:
-    """Why a source is refused: where (1-based line, 0-based column, as Python reports them) and
-    what. ``kind`` is ``syntax`` for code Python cannot parse, ``security`` for code the sandbox's
-    policy forbids (a name or attribute starting with ``_``, an import outside the allow-list …)."""
-
-    line: int
-    column: int
-    message: str
-    kind: Literal["syntax", "security"] = "syntax"
-
-    def __str__(self) -> str:
-        return f"line {self.line}, column {self.column}: {self.message}"
 
 
 def validate_source(source: str) -> list[SourceProblem]:
@@ -266,4 +252,21 @@ def run_mission(
     ``spec.on_end``; every drone is released in the end. It never raises for anything the mission's
     code does; a fault of the engine itself ends the mission ``failed`` / ``unexpected``.
     ``plugins`` is what ``enable()`` resolves against (``FLEETDECK_PLUGINS`` when omitted)."""
-    raise NotImplementedError("run_mission is implemented in the following commits")
+    from missions.engine.supervisor import run
+
+    return run(spec, fleet, recorder, control, plugins if plugins is not None else default_registry())
+
+
+_default_registry: PluginRegistry | None = None
+
+
+def default_registry() -> PluginRegistry:
+    """The plugins named by ``FLEETDECK_PLUGINS`` (loaded once per process)."""
+    import os
+
+    from plugins.registry import PluginRegistry
+
+    global _default_registry  # noqa: PLW0603 -- loaded once, on first use
+    if _default_registry is None:
+        _default_registry = PluginRegistry.from_environ(os.environ)
+    return _default_registry

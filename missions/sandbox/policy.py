@@ -12,11 +12,11 @@ modules of :data:`ALLOWED_MODULES` to be imported. Every statement is prefixed w
 from __future__ import annotations
 
 import ast
+from dataclasses import dataclass
 from types import CodeType
+from typing import Literal
 
 from RestrictedPython import RestrictingNodeTransformer
-
-from missions.engine.api import SourceProblem
 
 #: Modules mission code may import (the sandbox hands out a filtered view of each).
 ALLOWED_MODULES = frozenset({"math", "random", "statistics"})
@@ -26,6 +26,21 @@ FILENAME = "<mission>"
 #: Longest source accepted, in characters.
 MAX_SOURCE_CHARS = 512 * 1024
 TRACE_HOOK = "_trace_"
+
+
+@dataclass(frozen=True)
+class SourceProblem:
+    """Why a source is refused: where (1-based line, 0-based column, as Python reports them) and
+    what. ``kind`` is ``syntax`` for code Python cannot parse, ``security`` for code the sandbox's
+    policy forbids (a name or attribute starting with ``_``, an import outside the allow-list …)."""
+
+    line: int
+    column: int
+    message: str
+    kind: Literal["syntax", "security"] = "syntax"
+
+    def __str__(self) -> str:
+        return f"line {self.line}, column {self.column}: {self.message}"
 
 
 class MissionSourceError(ValueError):
@@ -74,8 +89,12 @@ class _TraceHooks(ast.NodeTransformer):
         for name in self._BLOCKS:
             block = getattr(node, name, None)
             if isinstance(block, list) and block and isinstance(block[0], ast.stmt):
-                setattr(node, name, [s for stmt in block for s in (self._hook(stmt), stmt)])
+                # Statements RestrictedPython inserts (the print collector) sit at line 0: no hook.
+                setattr(node, name, [s for stmt in block for s in self._hooked(stmt)])
         return node
+
+    def _hooked(self, stmt: ast.stmt) -> list[ast.stmt]:
+        return [self._hook(stmt), stmt] if stmt.lineno > 0 else [stmt]
 
     @staticmethod
     def _hook(stmt: ast.stmt) -> ast.stmt:
