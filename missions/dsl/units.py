@@ -307,7 +307,8 @@ def _coerce(value: Any, cls: type[Quantity], what: str, example: str) -> float:
         if not math.isfinite(value):
             raise CommandParseError(f"{what} must be a finite {cls.kind}, not {value!r}")
         return float(value)
-    raise CommandParseError(f"{what} must be a {cls.kind} (e.g. {example}), not {describe(value)}")
+    article = "an" if cls.kind[0] in "aeiou" else "a"
+    raise CommandParseError(f"{what} must be {article} {cls.kind} (e.g. {example}), not {describe(value)}")
 
 
 def to_metres(value: Any, what: str) -> float:

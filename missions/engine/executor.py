@@ -47,7 +47,7 @@ class Ticket:
     flight: _Flight | None = None
 
 
-@dataclass
+@dataclass(eq=False)  # identity: a flight is kept in a set while it waits
 class _Flight:
     drone_id: str
     body: dict[str, Any]

@@ -1,0 +1,129 @@
+"""A fleet that flies, for the engine's integration tests: the real bridge (``manage.py
+fleet_bridge``) on its own Redis database and SQLite file, and for each drone the bundled simulator
+(PX4 personality, sped up) with the real agent (``python -m agent``) on the bridge's topics.
+
+The drones stand apart on an east-west line (``SPACING_M``), so "the closest drone" has one answer.
+:meth:`FlyingFleet.reset` brings them all back to the ground, disarmed and free, between tests.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import redis
+import yaml
+
+from agent.sim.config import DEFAULT_ALT, DEFAULT_LAT, DEFAULT_LON
+from fleet.client import FleetClient
+from fleet.domain.events import CommandSource, SourceKind
+from fleet.domain.settings import FleetSettings
+from fleet.tests.hooks import CALLS_KEY
+from fleet.tests.support import BridgeProcess, migrate, unique_topics
+from missions.dsl.geo import Coordinates
+from tests.ros_probe import wait_until
+from tests.support.fleet import Agent, Simulator
+
+SPEEDUP = 4.0
+SPACING_M = 40.0
+DRONE_TIMEOUT_MS = 4000
+BRIDGE_ENV = {
+    "FLEETDECK_DRONE_TIMEOUT_MS": str(DRONE_TIMEOUT_MS),
+    "FLEETDECK_MONITOR_PERIOD_MS": "100",
+    "FLEETDECK_HEARTBEAT_PERIOD_MS": "200",
+    "FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS": "0",
+}
+OPERATOR = CommandSource(SourceKind.USER, "test operator")
+
+
+def spawn(index: int) -> tuple[float, float]:
+    here = Coordinates(DEFAULT_LAT, DEFAULT_LON, DEFAULT_ALT, heading=90).forward(index * SPACING_M)
+    return here.lat, here.lon
+
+
+class FlyingFleet:
+    def __init__(self, redis_url: str, tmp: Path, count: int):
+        self.redis_url = redis_url
+        self.redis = redis.Redis.from_url(redis_url, decode_responses=True)
+        self.redis.flushdb()
+        self.topics = unique_topics()
+        database = tmp / "ground.sqlite3"
+        migrate(f"sqlite:///{database}")
+        self.sims: list[Simulator] = []
+        self.agents: list[Agent] = []
+        self.ids = [f"drone{i + 1:02d}" for i in range(count)]
+        self.bridge = BridgeProcess(redis_url, f"sqlite:///{database}", self.topics, **BRIDGE_ENV)
+        try:
+            for index, drone_id in enumerate(self.ids):
+                lat, lon = spawn(index)
+                config = tmp / f"sim-{drone_id}.yml"
+                vehicle = {"coords": {"lat": lat, "lon": lon}, "battery": {"reset_after_landing": True}}
+                config.write_text(yaml.safe_dump([{"simulator": vehicle}]))
+                sim = Simulator(["px4"], speedup=SPEEDUP, seed=index + 1, config=config)
+                self.sims.append(sim)
+                self.agents.append(Agent(drone_id, self._agent_config(sim), tmp))
+            self.client = FleetClient(redis_url, settings=FleetSettings(drone_timeout_ms=DRONE_TIMEOUT_MS))
+            self.wait_ready(self.ids, 120)
+        except BaseException:
+            self.stop()
+            raise
+
+    def _agent_config(self, sim: Simulator) -> dict[str, Any]:
+        return {
+            "port": sim.fc_url(),
+            "telemetryRateMs": 200,
+            "maxSpeed": 8,
+            "takeoffAltitude": 3,
+            "telemetryTopic": self.topics["telem"],
+            "commandTopic": self.topics["cmd"],
+            "statusTopic": self.topics["status"],
+            "heartbeatTopic": self.topics["heartbeat"],
+            "sensorTopic": self.topics["sensors"],
+        }
+
+    def sim(self, drone_id: str) -> Simulator:
+        return self.sims[self.ids.index(drone_id)]
+
+    def ready(self, drone_id: str) -> bool:
+        view = self.client.drone(drone_id)
+        if view is None or view.telemetry is None:
+            return False
+        telem = view.telemetry
+        return (
+            str(view.drone.state) == "ready"
+            and view.drone.mission_id is None
+            and telem.get("home") is not None
+            and telem.get("armed") is False
+            and telem.get("landed_state") == "on_ground"
+            and (telem.get("gpsInfo") or {}).get("fixType") == "fix_3d"
+        )
+
+    def wait_ready(self, drone_ids: list[str], timeout_s: float = 90) -> None:
+        wait_until(
+            lambda: all(self.ready(d) for d in drone_ids), timeout_s, f"{drone_ids} ready on the ground"
+        )
+
+    def reset(self) -> None:
+        """Every drone landed, disarmed, free, faults cleared: the state each test starts from."""
+        for index, drone_id in enumerate(self.ids):
+            for fault in ("gps_loss", "rc_takeover", "link_loss"):
+                self.sims[index].fault(0, fault=fault, clear=True)
+            view = self.client.drone(drone_id)
+            if view is not None and view.drone.mission_id is not None:
+                self.client.release_mission(drone_id, view.drone.mission_id)
+            telem = (view.telemetry if view else None) or {}
+            if telem.get("armed") and telem.get("landed_state") != "on_ground":
+                self.client.send_command(drone_id, {"mode": "action", "cmd": "land"}, OPERATOR)
+        self.redis.delete(CALLS_KEY)
+        self.wait_ready(self.ids, 120)
+
+    def outputs(self) -> str:
+        procs = [self.bridge, *self.agents, *self.sims]
+        return "".join(f"----- {p.name} -----\n{p.output()[-4000:]}\n" for p in procs)
+
+    def stop(self) -> None:
+        for proc in [*self.agents, *self.sims]:
+            proc.stop()
+        self.bridge.stop()
+        self.redis.flushdb()
+        self.redis.close()
