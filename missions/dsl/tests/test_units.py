@@ -19,7 +19,7 @@ from missions.dsl.units import (
     h,
     km,
     m,
-    min,  # noqa: A004 -- the unit under test
+    min,
     north,
     rad,
     s,

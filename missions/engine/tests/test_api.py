@@ -30,7 +30,7 @@ def test_limits_come_from_the_environment_strictly() -> None:
     assert (limits.cpu_s, limits.min_battery, limits.memory_mb) == (30.0, 0.4, Limits().memory_mb)
     with pytest.raises(SettingsError, match="FLEETDECK_MISSION_MEMORY_MB='lots'"):
         Limits.from_environ({"FLEETDECK_MISSION_MEMORY_MB": "lots"})
-    with pytest.raises(ValueError, match="Limits.wall_s must be positive"):
+    with pytest.raises(ValueError, match=r"Limits\.wall_s must be positive"):
         Limits(wall_s=0)
 
 

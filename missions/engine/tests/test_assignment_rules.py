@@ -14,9 +14,19 @@ from missions.engine.errors import MissionAbort
 NOW = 1_700_000_000_000
 
 
-def view(drone_id: str, *, battery: float = 0.9, sensors: tuple[str, ...] = (), lat: float = 40.0,
-         lon: float = -8.0, fix: str = "fix_3d", health: tuple[str, ...] = (), state: DroneState = DroneState.READY,
-         mission: str | None = None, last_ms: int = NOW) -> DroneView:  # fmt: skip
+def view(
+    drone_id: str,
+    *,
+    battery: float = 0.9,
+    sensors: tuple[str, ...] = (),
+    lat: float = 40.0,
+    lon: float = -8.0,
+    fix: str = "fix_3d",
+    health: tuple[str, ...] = (),
+    state: DroneState = DroneState.READY,
+    mission: str | None = None,
+    last_ms: int = NOW,
+) -> DroneView:
     telemetry: dict[str, Any] = {
         "armed": False,
         "battery": {"remaining_percent": battery, "voltage": 12.0},

@@ -7,7 +7,6 @@ import pytest
 from missions.engine.api import Cause, MissionStatus
 from missions.engine.tests.flying import FlyingFleet
 from missions.engine.tests.support import run
-from tests.support.fleet import distance_m
 
 DRONES = 2
 
