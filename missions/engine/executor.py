@@ -30,6 +30,8 @@ log = logging.getLogger("missions.engine")
 
 #: Commands over in an instant: nothing to carry on after a pause.
 INSTANT = frozenset({"arm", "disarm", "cancel", "start_offboard", "stop_offboard"})
+#: Longest wait for the telemetry that follows a command's end (agents send several a second).
+SETTLE_S = 2.0
 #: How long a command may take to report that it started (or, for instant ones, ended).
 START_TIMEOUT_S = 20.0
 
@@ -117,7 +119,18 @@ class CommandExecutor:
                 if resumed is not None:
                     body = resumed
                     continue
+            if until == "end":
+                self._settle(drone_id)
             return state
+
+    def _settle(self, drone_id: str) -> None:
+        """Wait for the drone's next telemetry: what the mission reads after a command then shows
+        the command done (armed after ``arm``, at the target after ``move``), not the state of a
+        message sent before it ended."""
+        try:
+            self._fleet.next_telemetry(drone_id, SETTLE_S)
+        except FLEET_ERRORS as exc:
+            log.warning("no telemetry from %s after a command: %s", drone_id, exc)
 
     def _send(self, flight: _Flight, until: str, ticket: Ticket) -> dict[str, Any]:
         cmd = flight.body.get("cmd")

@@ -1,6 +1,6 @@
 """Fixtures of the engine's tests: a fleet that flies (module-wide, reset before each test), the
-bridge's mission-end requests delivered to missions, and a fleet client on a Redis with no bridge
-for missions that never touch a drone."""
+bridge's mission-end requests delivered to missions, and (``bare_fleet``) a fleet client on a Redis
+with no bridge for missions that never touch a drone."""
 
 from __future__ import annotations
 
@@ -8,14 +8,13 @@ from collections.abc import Iterator
 
 import pytest
 
-from fleet.client import FleetClient
 from missions.engine.tests.flying import FlyingFleet
-from missions.engine.tests.support import EndRequests
+from missions.engine.tests.support import EndRequests, bare_fleet
+
+__all__ = ["bare_fleet"]
 
 #: Redis database of the flying fleet (the bridge tests use 7, the ground examples 8, websockets 5).
 FLYING_DB = 11
-#: Redis database of missions without a bridge.
-BARE_DB = 12
 
 
 def _db(redis_url: str, index: int) -> str:
@@ -48,9 +47,3 @@ def end_requests(flying: FlyingFleet) -> Iterator[EndRequests]:
     pump = EndRequests(flying.redis_url)
     yield pump
     pump.close()
-
-
-@pytest.fixture(scope="module")
-def bare_fleet(redis_url: str) -> FleetClient:
-    """A fleet client on a real Redis where no bridge runs: for missions that use no drone."""
-    return FleetClient(_db(redis_url, BARE_DB))

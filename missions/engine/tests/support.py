@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import pytest
 import redis
 
 from fleet.client import FleetClient
@@ -157,6 +158,16 @@ class EndRequests:
         self._running = False
         self._thread.join(2)
         self._redis.close()
+
+
+#: Redis database for missions that use no drone (no bridge writes there).
+BARE_DB = 12
+
+
+@pytest.fixture(scope="module")
+def bare_fleet(redis_url: str) -> FleetClient:
+    """A fleet client on a real Redis where no bridge runs: for missions that use no drone."""
+    return FleetClient(redis_url.rsplit("/", 1)[0] + f"/{BARE_DB}")
 
 
 def wait_for(predicate: Callable[[], Any], what: str, timeout_s: float = 30) -> Any:

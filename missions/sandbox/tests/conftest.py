@@ -1,15 +1,5 @@
-"""Missions that use no drone: a fleet client on a real Redis database where no bridge runs."""
+"""Missions that use no drone run against a real Redis where no bridge runs."""
 
-from __future__ import annotations
+from missions.engine.tests.support import bare_fleet
 
-import pytest
-
-from fleet.client import FleetClient
-
-#: Redis database of these tests (no bridge writes there).
-BARE_DB = 12
-
-
-@pytest.fixture(scope="module")
-def bare_fleet(redis_url: str) -> FleetClient:
-    return FleetClient(redis_url.rsplit("/", 1)[0] + f"/{BARE_DB}")
+__all__ = ["bare_fleet"]
