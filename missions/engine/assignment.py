@@ -8,8 +8,9 @@ Rules:
   satisfy is not starved by one that many can; the result keeps the mission's argument order;
 - among the drones that fit a requirement: the closest to the place for ``near``, else the one with
   the fewest sensors (keep the well-equipped drones free), then the highest battery, then the id;
-- a drone must pass the pre-flight check (:func:`preflight`): free and commandable, a 3-D GPS fix, no
-  failed health check, battery above the minimum, not silent;
+- a drone must pass the pre-flight check (:func:`preflight`): free, not silent, a 3-D GPS fix, no
+  failed health check, battery above the minimum, and commandable (not in error or manual mode);
+  the most specific reason is the one given;
 - the fleet bridge's assign request is the lock: it refuses a drone another mission took meanwhile,
   and the next candidate is tried. If one requirement cannot be met, every drone taken by this
   ``assign`` is released again and the mission fails with ``requirements``, naming why each drone
@@ -27,6 +28,7 @@ from agent.geo import haversine_m
 from agent.protocol.schemas import DRONE_ID_PATTERN, FIX_TYPES
 from fleet.client import BridgeTimeout, DroneView, FleetClient
 from fleet.domain import errors as fleet_errors
+from fleet.domain.descriptions import ALERT_TEXT
 from fleet.domain.drone import UNAVAILABLE_STATES
 from missions.engine.causes import Cause
 from missions.engine.errors import FLEET_ERRORS, MissionAbort
@@ -117,8 +119,8 @@ def preflight(
         return "already held by this mission"
     if drone.timed_out or (drone.last_message_ms is not None and now_ms - drone.last_message_ms > timeout_ms):
         return "timed out (no message received recently)"
-    if drone.state in UNAVAILABLE_STATES or telem is None:
-        return "has sent no telemetry yet" if telem is None else f"in state {drone.state}"
+    if telem is None:
+        return "has sent no telemetry yet"
     fix = (telem.get("gpsInfo") or {}).get("fixType")
     if fix not in FIX_3D:
         return f"no 3-D GPS fix ({fix or 'unknown'})"
@@ -130,6 +132,9 @@ def preflight(
         return "reports no battery level"
     if battery <= min_battery:
         return f"battery {battery:.0%} is not above the pre-flight minimum of {min_battery:.0%}"
+    if drone.state in UNAVAILABLE_STATES:
+        alerts = ", ".join(ALERT_TEXT[e].lower() for e in drone.errors)
+        return f"in state {drone.state}" + (f" ({alerts})" if alerts else "")
     return None
 
 

@@ -8,6 +8,7 @@ The drones stand apart on an east-west line (``SPACING_M``), so "the closest dro
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,7 @@ from fleet.tests.hooks import CALLS_KEY
 from fleet.tests.support import BridgeProcess, migrate, unique_topics
 from missions.dsl.geo import Coordinates
 from tests.ros_probe import wait_until
-from tests.support.fleet import Agent, Simulator
+from tests.support.fleet import Agent, ManagedProcess, Simulator
 
 SPEEDUP = 4.0
 SPACING_M = 40.0
@@ -32,6 +33,7 @@ BRIDGE_ENV = {
     "FLEETDECK_MONITOR_PERIOD_MS": "100",
     "FLEETDECK_HEARTBEAT_PERIOD_MS": "200",
     "FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS": "0",
+    "FLEETDECK_SENSOR_TIMEOUT_TEMPERATURE_MS": "1500",
 }
 OPERATOR = CommandSource(SourceKind.USER, "test operator")
 
@@ -49,8 +51,10 @@ class FlyingFleet:
         self.topics = unique_topics()
         database = tmp / "ground.sqlite3"
         migrate(f"sqlite:///{database}")
+        self.tmp = tmp
         self.sims: list[Simulator] = []
         self.agents: list[Agent] = []
+        self.sensors: dict[str, ManagedProcess] = {}
         self.ids = [f"drone{i + 1:02d}" for i in range(count)]
         self.bridge = BridgeProcess(redis_url, f"sqlite:///{database}", self.topics, **BRIDGE_ENV)
         try:
@@ -84,6 +88,38 @@ class FlyingFleet:
     def sim(self, drone_id: str) -> Simulator:
         return self.sims[self.ids.index(drone_id)]
 
+    def attach_temperature(self, drone_id: str) -> None:
+        """The temperature sensor node (``python -m agent.sensors.temperature``) on ``drone_id``,
+        until :meth:`detach_temperature`; returns once the ground lists the sensor."""
+        config = self.tmp / f"temperature-{drone_id}.yml"
+        config.write_text(
+            yaml.safe_dump(
+                {
+                    "droneId": drone_id,
+                    "telemTopic": self.topics["telem"],
+                    "sensorTopic": self.topics["sensors"],
+                    "rate": 200,
+                    "environmentTemp": 21.5,
+                }
+            )
+        )
+        argv = [sys.executable, "-m", "agent.sensors.temperature", "-c", str(config)]
+        self.sensors[drone_id] = ManagedProcess(f"temperature-{drone_id}", argv)
+        wait_until(
+            lambda: "temperature" in self.client.drone(drone_id).drone.sensors, 60, "the sensor listed"
+        )
+
+    def detach_temperature(self, drone_id: str) -> None:
+        """Stop the sensor node; returns once the ground has dropped the sensor (its timeout)."""
+        self.sensors.pop(drone_id).stop()
+        wait_until(
+            lambda: "temperature" not in self.client.drone(drone_id).drone.sensors, 30, "the sensor lost"
+        )
+
+    def position(self, drone_id: str) -> tuple[float, float]:
+        position = self.client.drone(drone_id).telemetry["position"]
+        return position["lat"], position["lon"]
+
     def ready(self, drone_id: str) -> bool:
         view = self.client.drone(drone_id)
         if view is None or view.telemetry is None:
@@ -105,9 +141,15 @@ class FlyingFleet:
 
     def reset(self) -> None:
         """Every drone landed, disarmed, free, faults cleared: the state each test starts from."""
+        for drone_id in list(self.sensors):
+            self.detach_temperature(drone_id)
         for index, drone_id in enumerate(self.ids):
+            sim = self.sims[index]
             for fault in ("gps_loss", "rc_takeover", "link_loss"):
-                self.sims[index].fault(0, fault=fault, clear=True)
+                sim.fault(0, fault=fault, clear=True)
+            for check in ("accel", "gps"):
+                sim.fault(0, fault="health_fail", check=check, clear=True)
+            sim.fault(0, fault="battery_drop", fraction=1.0)
             view = self.client.drone(drone_id)
             if view is not None and view.drone.mission_id is not None:
                 self.client.release_mission(drone_id, view.drone.mission_id)
@@ -118,11 +160,11 @@ class FlyingFleet:
         self.wait_ready(self.ids, 120)
 
     def outputs(self) -> str:
-        procs = [self.bridge, *self.agents, *self.sims]
+        procs = [self.bridge, *self.agents, *self.sims, *self.sensors.values()]
         return "".join(f"----- {p.name} -----\n{p.output()[-4000:]}\n" for p in procs)
 
     def stop(self) -> None:
-        for proc in [*self.agents, *self.sims]:
+        for proc in [*self.sensors.values(), *self.agents, *self.sims]:
             proc.stop()
         self.bridge.stop()
         self.redis.flushdb()

@@ -7,7 +7,7 @@ from typing import Any
 import pytest
 
 from fleet.client import DroneView
-from fleet.domain.drone import Drone, DroneState, SensorReading
+from fleet.domain.drone import Drone, DroneState, ErrorCode, SensorReading
 from missions.engine.assignment import Requirement, preflight, priority_order, rank
 from missions.engine.errors import MissionAbort
 
@@ -95,12 +95,21 @@ def test_a_place_picks_the_closest_drone_whatever_its_sensors() -> None:
         ({"fix": "fix_2d"}, "no 3-D GPS fix (fix_2d)"),
         ({"health": ("accelerometer",)}, "failed health checks: accelerometer"),
         ({"state": DroneState.ERROR}, "in state error"),
+        ({"state": DroneState.MANUAL}, "in state manual"),
         ({"mission": "other"}, "assigned to mission other"),
         ({"last_ms": NOW - 6000}, "timed out (no message received recently)"),
     ],
 )
 def test_the_preflight_check_names_why_a_drone_cannot_fly(kwargs: dict[str, Any], reason: str) -> None:
     assert check(view("drone01", **kwargs)) == reason
+
+
+def test_the_most_specific_reason_comes_first() -> None:
+    degraded = view("drone01", fix="no_fix", state=DroneState.ERROR)
+    assert check(degraded) == "no 3-D GPS fix (no_fix)"
+    critical = view("drone01", state=DroneState.ERROR)
+    critical.drone.errors = [ErrorCode.CRITICAL_BATTERY]
+    assert check(critical) == "in state error (critical battery level)"
 
 
 def test_a_healthy_charged_drone_passes_the_preflight_check() -> None:
