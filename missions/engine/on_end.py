@@ -2,7 +2,9 @@
 
 ``hold`` hovers where it is, ``return`` flies home, ``land`` lands where it is. It applies to drones
 in the air; a drone still armed on the ground is disarmed (nothing to hold or land there, and
-disarmed is its safe state); a disarmed one on the ground is left alone. The actions go out to every
+disarmed is its safe state); a disarmed one on the ground is left alone. A drone the ground refuses
+the action for its errors (critical battery, failed health check) is sent home instead, the one
+command it accepts then; a drone a pilot flies by hand is left to the pilot. The actions go out to every
 drone at once, each acknowledged (its command started) or reported as not done in the mission log;
 nothing here raises: the drones are released whatever happened.
 """
@@ -14,6 +16,7 @@ from collections.abc import Callable
 
 from fleet.client import FleetClient
 from fleet.domain.drone import is_airborne
+from fleet.domain.errors import DroneInErrorState, DroneInManualMode
 from fleet.domain.events import CommandSource
 from missions.engine.errors import FLEET_ERRORS
 
@@ -45,11 +48,20 @@ def apply_on_end(
             else:
                 note(f"on_end: {drone_id} is on the ground, disarmed; nothing to do")
                 return
-            _, status = fleet.send_and_wait(drone_id, body, source, "start", ACK_TIMEOUT_S)
+            what = "disarm" if body is DISARM else action
+            try:
+                _, status = fleet.send_and_wait(drone_id, body, source, "start", ACK_TIMEOUT_S)
+            except DroneInErrorState:
+                # Refused for its errors (critical battery, failed health check): only a return is
+                # accepted then, and a drone with such errors is safest on its way home.
+                what, body = "return", ACTIONS["return"]
+                _, status = fleet.send_and_wait(drone_id, body, source, "start", ACK_TIMEOUT_S)
+        except DroneInManualMode:
+            note(f"on_end: {drone_id} is flown by a pilot; it is left to the pilot")
+            return
         except FLEET_ERRORS as exc:
             note(f"on_end: could not send {action} to {drone_id}: {exc}")
             return
-        what = "disarm" if body is DISARM else action
         if status is None:
             note(f"on_end: {drone_id} did not acknowledge {what} within {ACK_TIMEOUT_S:g} s")
         elif status["state"] == "failure":

@@ -149,8 +149,11 @@ class PluginHost:
                 if telemetry is None or running.stopped.is_set() or session.ending.is_set():
                     continue
                 running.instance.on_telemetry(running.ctx, drone_id)
-        except (Stopped, PermissionError):
-            pass  # the drone left the mission, or the mission is ending, while the plugin worked
+        except Stopped:
+            pass  # the mission is ending while the plugin worked
+        except PermissionError as exc:
+            if session.holdings.holds(drone_id) is not None:  # not its drone leaving: the plugin's fault
+                session.conclude(Cause.PLUGIN_ERROR, f"plugin {running.spec.id}: {exc}", None)
         except MissionAbort as exc:
             session.conclude(exc.cause, exc.detail, None)
         except Exception as exc:  # the plugin's own failure

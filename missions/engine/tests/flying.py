@@ -116,6 +116,14 @@ class FlyingFleet:
             lambda: "temperature" not in self.client.drone(drone_id).drone.sensors, 30, "the sensor lost"
         )
 
+    def restart_agent(self, drone_id: str, kill: bool = False) -> None:
+        """Stop the drone's agent (SIGKILL with ``kill``) and start it again."""
+        import signal
+
+        index = self.ids.index(drone_id)
+        self.agents[index].stop(signal.SIGKILL if kill else signal.SIGINT)
+        self.agents[index] = Agent(drone_id, self._agent_config(self.sims[index]), self.tmp)
+
     def position(self, drone_id: str) -> tuple[float, float]:
         position = self.client.drone(drone_id).telemetry["position"]
         return position["lat"], position["lon"]
