@@ -32,7 +32,7 @@ from missions.engine.on_end import apply_on_end
 from missions.engine.requests import RequestHandler, Violation
 from missions.engine.session import SafeRecorder, Session, now_ms
 from missions.sandbox import child, protocol
-from missions.sandbox.process import SandboxProcess
+from missions.sandbox.process import SandboxProcess, start_sandbox
 from plugins.registry import PluginRegistry
 
 log = logging.getLogger("missions.engine")
@@ -80,7 +80,7 @@ class Supervisor:
     def run(self) -> Outcome:
         spec, session = self.session.spec, self.session
         session.recorder.status(MissionStatus.RUNNING, at_ms=now_ms())
-        self.box = SandboxProcess({"source": spec.source, "limits": spec.limits.to_dict()})
+        self.box = start_sandbox({"source": spec.source, "limits": spec.limits.to_dict()})
         threading.Thread(target=self._read, name=f"mission-{spec.mission_id}-pipe", daemon=True).start()
         started = time.monotonic()
         next_beat = started

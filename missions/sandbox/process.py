@@ -15,11 +15,13 @@ import signal
 import subprocess
 import sys
 import threading
+from collections import deque
 from pathlib import Path
 from typing import Any
 
 import RestrictedPython
 
+from fleet.domain.env import env_int
 from missions.sandbox import protocol
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,7 +35,9 @@ STDERR_TAIL = 8 * 1024
 
 
 class SandboxProcess:
-    def __init__(self, init: dict[str, Any]):
+    """One sandbox process, started at once; it waits for its ``init`` frame (:meth:`begin`)."""
+
+    def __init__(self) -> None:
         self.proc = subprocess.Popen(
             [sys.executable, "-I", "-S", "-B", "-c", _BOOTSTRAP],
             stdin=subprocess.PIPE,
@@ -50,7 +54,13 @@ class SandboxProcess:
         self._stderr = bytearray()
         self._stderr_thread = threading.Thread(target=self._drain_stderr, name="sandbox-stderr", daemon=True)
         self._stderr_thread.start()
-        self.send({"t": "init", **init})
+
+    def begin(self, init: dict[str, Any]) -> bool:
+        """Hand the waiting child its mission (source and limits); False if it is gone."""
+        return self.send({"t": "init", **init})
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
 
     @property
     def pid(self) -> int:
@@ -100,3 +110,55 @@ class SandboxProcess:
         self._stdout.close()
         self._stderr_thread.join(1)
         return code
+
+
+class Spares:
+    """Sandbox processes started ahead of time, so that a mission does not wait for an interpreter
+    to start and import the DSL (most of a sandbox's start-up): :meth:`take` hands one out and
+    starts its successor in the background. A spare is an ordinary sandbox that has not yet read its
+    ``init`` frame: no mission code, no limit applied yet, the same clean environment; one whose
+    supervisor process dies reads the end of its input and exits."""
+
+    def __init__(self, count: int):
+        self._count = count
+        self._lock = threading.Lock()
+        self._spares: deque[SandboxProcess] = deque()
+        self._starting = 0
+
+    def take(self) -> SandboxProcess:
+        with self._lock:
+            while self._spares:
+                box = self._spares.popleft()
+                if box.alive():
+                    break
+                box.kill()
+            else:
+                box = None
+        threading.Thread(target=self._refill, name="sandbox-spares", daemon=True).start()
+        return box if box is not None else SandboxProcess()
+
+    def _refill(self) -> None:
+        with self._lock:
+            missing = max(0, self._count - len(self._spares) - self._starting)
+            self._starting += missing
+        for _ in range(missing):
+            box = SandboxProcess()
+            with self._lock:
+                self._spares.append(box)
+                self._starting -= 1
+
+
+_spares: Spares | None = None
+_spares_lock = threading.Lock()
+
+
+def start_sandbox(init: dict[str, Any]) -> SandboxProcess:
+    """A sandbox running ``init``'s mission: a spare when one is ready (``FLEETDECK_MISSION_SPARES``
+    of them are kept per worker process, 1 by default, 0 for none)."""
+    global _spares  # noqa: PLW0603 -- one pool per worker process, made on first use
+    with _spares_lock:
+        if _spares is None:
+            _spares = Spares(env_int("FLEETDECK_MISSION_SPARES", 1, os.environ, minimum=0, maximum=16))
+    box = _spares.take()
+    box.begin(init)
+    return box

@@ -30,3 +30,11 @@ def test_every_cause_the_bridge_asks_for_is_a_mission_cause() -> None:
 def test_the_limits_each_have_a_cause_naming_them() -> None:
     for name in ("cpu", "memory", "wall", "subroutine", "log", "recursion"):
         assert Cause(f"{name}_limit").status is MissionStatus.FAILED
+
+
+def test_the_language_reference_lists_every_cause_as_the_table_says() -> None:
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "missions-dsl.md").read_text()
+    for cause, (status, message) in CAUSES.items():
+        assert f"| `{cause}` | {status} | {message} |" in doc, cause

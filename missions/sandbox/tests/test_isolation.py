@@ -23,7 +23,12 @@ def sandbox(bare_fleet: FleetClient, monkeypatch: pytest.MonkeyPatch) -> Iterato
     mission.wait_log(lambda t: t == "up", "the mission to start")
 
     def child() -> psutil.Process | None:
-        found = [p for p in psutil.Process().children() if "missions.sandbox.child" in " ".join(p.cmdline())]
+        # The one running the mission: a spare sandbox waiting for its mission has a single thread.
+        found = [
+            p
+            for p in psutil.Process().children()
+            if "missions.sandbox.child" in " ".join(p.cmdline()) and p.num_threads() > 1
+        ]
         return found[0] if found else None
 
     proc = wait_for(child, "the sandbox process")
