@@ -103,6 +103,20 @@ def span_us(rec: Recorder, calls: int) -> float:
     return (end - start) * 1000 / calls
 
 
+def versus(rec: Recorder, calls: int, direct: Any, digits: int) -> dict[str, float]:
+    """Per call in the sandbox (``rec``'s mission) against ``direct()`` doing the same ``calls``
+    times in this process."""
+    started = time.perf_counter()
+    direct()
+    plain = (time.perf_counter() - started) * 1e6 / calls
+    sandboxed = span_us(rec, calls)
+    return {
+        "sandbox_us": round(sandboxed, digits),
+        "direct_us": round(plain, digits),
+        "overhead_us": round(sandboxed - plain, digits),
+    }
+
+
 def bench_local(fleet: Any, calls: int) -> dict[str, float]:
     from missions.dsl.geo import distance, point
 
@@ -110,31 +124,13 @@ def bench_local(fleet: Any, calls: int) -> dict[str, float]:
     source += "    distance(p, q)\nlog('end')\n"
     rec, _, _ = mission(source, fleet)
     p, q = point(40.0, -8.0), point(40.001, -8.001)
-    started = time.perf_counter()
-    for _ in range(calls):
-        distance(p, q)
-    plain = (time.perf_counter() - started) * 1e6 / calls
-    sandboxed = span_us(rec, calls)
-    return {
-        "sandbox_us": round(sandboxed, 2),
-        "direct_us": round(plain, 2),
-        "overhead_us": round(sandboxed - plain, 2),
-    }
+    return versus(rec, calls, lambda: [distance(p, q) for _ in range(calls)], 2)
 
 
 def bench_statement(fleet: Any, count: int) -> dict[str, float]:
-    body = f"n = 0\nlog('start')\nwhile n < {count}:\n    n = n + 1\nlog('end')\n"
-    rec, _, _ = mission(body, fleet)
+    rec, _, _ = mission(f"n = 0\nlog('start')\nwhile n < {count}:\n    n = n + 1\nlog('end')\n", fleet)
     plain = compile(f"n = 0\nwhile n < {count}:\n    n = n + 1\n", "<plain>", "exec")
-    started = time.perf_counter()
-    exec(plain, {})
-    direct = (time.perf_counter() - started) * 1e6 / count
-    sandboxed = span_us(rec, count)
-    return {
-        "sandbox_us": round(sandboxed, 3),
-        "direct_us": round(direct, 3),
-        "overhead_us": round(sandboxed - direct, 3),
-    }
+    return versus(rec, count, lambda: exec(plain, {}), 3)
 
 
 def bench_fleet_call(fleet: Any, calls: int) -> dict[str, float]:
@@ -142,16 +138,7 @@ def bench_fleet_call(fleet: Any, calls: int) -> dict[str, float]:
     rec, outcome, _ = mission(source, fleet)
     if str(outcome.cause) != "success":
         raise RuntimeError(f"the fleet-call mission failed: {outcome}")
-    started = time.perf_counter()
-    for _ in range(calls):
-        fleet.drone(DRONE)
-    direct = (time.perf_counter() - started) * 1e6 / calls
-    sandboxed = span_us(rec, calls)
-    return {
-        "sandbox_us": round(sandboxed, 1),
-        "direct_us": round(direct, 1),
-        "overhead_us": round(sandboxed - direct, 1),
-    }
+    return versus(rec, calls, lambda: [fleet.drone(DRONE) for _ in range(calls)], 1)
 
 
 def bench_cancel(fleet: Any, runs: int) -> dict[str, float]:

@@ -30,6 +30,8 @@ class Quantity:
     __slots__ = ("_value",)
     kind: ClassVar[str] = "quantity"
     base: ClassVar[str] = ""
+    #: How to read the quantity as a plain number, for the error that refuses ``float()``.
+    hint: ClassVar[str] = ""
 
     def __init__(self, value: Number):
         if not is_number(value) or not math.isfinite(value):
@@ -105,7 +107,7 @@ class Quantity:
         return self._make(abs(self._value))
 
     def __float__(self) -> float:
-        raise UnitError(f"{self} has a unit: write {self.unit_hint()} for a plain number")
+        raise UnitError(f"{self} has a unit: write {self.hint} for a plain number")
 
     # -- comparisons -----------------------------------------------------------------------------
     def __eq__(self, other: object) -> bool:
@@ -140,14 +142,12 @@ class Quantity:
     def __format__(self, spec: str) -> str:
         return f"{format(self._value, spec)} {self.base}" if spec else str(self)
 
-    def unit_hint(self) -> str:
-        return f"x.{self.base}"
-
 
 class Distance(Quantity):
     __slots__ = ()
     kind = "distance"
     base = "m"
+    hint = "d.m"
 
     @property
     def m(self) -> float:
@@ -161,9 +161,6 @@ class Distance(Quantity):
     def km(self) -> float:
         return self._value / 1000
 
-    def unit_hint(self) -> str:
-        return "d.m"
-
 
 class Angle(Quantity):
     """Degrees, clockwise (a heading is clockwise from North)."""
@@ -171,6 +168,7 @@ class Angle(Quantity):
     __slots__ = ()
     kind = "angle"
     base = "deg"
+    hint = "a.deg or a.rad"
 
     @property
     def deg(self) -> float:
@@ -179,9 +177,6 @@ class Angle(Quantity):
     @property
     def rad(self) -> float:
         return math.radians(self._value)
-
-    def unit_hint(self) -> str:
-        return "a.deg or a.rad"
 
 
 class Heading(Angle):
@@ -201,6 +196,7 @@ class Duration(Quantity):
     __slots__ = ()
     kind = "duration"
     base = "s"
+    hint = "t.s"
 
     @property
     def s(self) -> float:
@@ -210,21 +206,16 @@ class Duration(Quantity):
     def min(self) -> float:
         return self._value / 60
 
-    def unit_hint(self) -> str:
-        return "t.s"
-
 
 class Speed(Quantity):
     __slots__ = ()
     kind = "speed"
     base = "m/s"
+    hint = "v.mps"
 
     @property
     def mps(self) -> float:
         return self._value
-
-    def unit_hint(self) -> str:
-        return "v.mps"
 
 
 class AngularSpeed(Quantity):
@@ -233,13 +224,11 @@ class AngularSpeed(Quantity):
     __slots__ = ()
     kind = "angular speed"
     base = "deg/s"
+    hint = "w.dps"
 
     @property
     def dps(self) -> float:
         return self._value
-
-    def unit_hint(self) -> str:
-        return "w.dps"
 
 
 class _Minute(Duration):

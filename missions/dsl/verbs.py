@@ -9,6 +9,7 @@ a failure ends the mission with cause ``cmd_exec``.
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 from agent.geo import angle_difference_deg
@@ -42,8 +43,6 @@ class Channel:
     _mission_writable = True
 
     def __init__(self, runtime: Runtime):
-        import threading
-
         object.__setattr__(self, "_runtime", runtime)
         object.__setattr__(self, "_values", {})
         object.__setattr__(self, "_cond", threading.Condition())
