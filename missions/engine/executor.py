@@ -236,6 +236,8 @@ class CommandExecutor:
 
     def _hold(self, drone_id: str) -> None:
         try:
-            self._fleet.send_command(drone_id, {"mode": "custom", "cmd": "cancel"}, self.source)
+            self._fleet.send_command(
+                drone_id, {"mode": "custom", "cmd": "cancel"}, self.source, require_bridge=True
+            )
         except FLEET_ERRORS as exc:  # the command it should stop still ends or fails by itself
             log.warning("could not tell %s to hold: %s", drone_id, exc)

@@ -6,7 +6,9 @@ disarmed is its safe state); a disarmed one on the ground is left alone. A drone
 the action for its errors (critical battery, failed health check) is sent home instead, the one
 command it accepts then; a drone a pilot flies by hand is left to the pilot. The actions go out to every
 drone at once, each acknowledged (its command started) or reported as not done in the mission log;
-nothing here raises: the drones are released whatever happened.
+nothing here raises: the drones are released whatever happened. Nothing is sent while the fleet
+bridge is down: a command queued for it would fly whenever it next starts, into whatever the drone
+does by then.
 """
 
 from __future__ import annotations
@@ -50,12 +52,16 @@ def apply_on_end(
                 return
             what = "disarm" if body is DISARM else action
             try:
-                _, status = fleet.send_and_wait(drone_id, body, source, "start", ACK_TIMEOUT_S)
+                _, status = fleet.send_and_wait(
+                    drone_id, body, source, "start", ACK_TIMEOUT_S, require_bridge=True
+                )
             except DroneInErrorState:
                 # Refused for its errors (critical battery, failed health check): only a return is
                 # accepted then, and a drone with such errors is safest on its way home.
                 what, body = "return", ACTIONS["return"]
-                _, status = fleet.send_and_wait(drone_id, body, source, "start", ACK_TIMEOUT_S)
+                _, status = fleet.send_and_wait(
+                    drone_id, body, source, "start", ACK_TIMEOUT_S, require_bridge=True
+                )
         except DroneInManualMode:
             note(f"on_end: {drone_id} is flown by a pilot; it is left to the pilot")
             return

@@ -164,7 +164,9 @@ class Session:
     def _send_home(self, drone_id: str, has_home: bool) -> None:
         try:
             if has_home:
-                self.fleet.send_command(drone_id, {"mode": "action", "cmd": "return"}, self.executor.source)
+                self.fleet.send_command(
+                    drone_id, {"mode": "action", "cmd": "return"}, self.executor.source, require_bridge=True
+                )
         except FLEET_ERRORS as exc:
             self.log(f"could not send {drone_id} home: {exc}")
         problems = self.assigner.release([drone_id])
