@@ -212,3 +212,30 @@ def test_a_command_the_drone_refuses_fails_the_mission_with_its_reason_and_line(
     assert "never" not in rec.texts()
     assert fleet.sim("drone01").truth()["armed"] is False
     assert distance_m(0, 0, 0, 0) == 0
+
+
+def test_position_and_velocity_setpoints_in_the_local_frame(fleet: FlyingFleet) -> None:
+    outcome, rec = run(
+        """
+        d = assign("drone01")
+        arm(d)
+        takeoff(d, 3 * m)
+        position_ned(d, north=8 * m, down=-5 * m)
+        log("at", distance(d.home, d).m, bearing(d.home, d).deg, d.position.relative_alt.m)
+        before = d.position
+        velocity_ned(d, east=2 * m / s)
+        sleep(1.5)
+        log("drifted", bearing(before, d).deg)
+        hold(d)
+        land(d)
+        """,
+        fleet.client,
+    )
+    assert (outcome.status, outcome.cause) == SUCCESS, (outcome, rec.texts())
+    at, drifted = (numbers(t) for t in rec.texts("main"))
+    assert (
+        at[0] == pytest.approx(8, abs=1.0)
+        and (at[1] < 10 or at[1] > 350)
+        and at[2] == pytest.approx(5, abs=1.0)
+    )
+    assert drifted[0] == pytest.approx(90, abs=25)

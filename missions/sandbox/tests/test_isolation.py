@@ -3,6 +3,7 @@ environment, no descriptor but its pipe, no room to open one, its limits, a sess
 
 from __future__ import annotations
 
+import ast
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -102,3 +103,26 @@ for name, attempt in [
         check=False,
     )
     assert done.stdout.split("\n")[:3] == ["file True", "socket True", "pipe True"], done.stdout + done.stderr
+
+
+def test_the_sandbox_loads_no_fleet_client_database_or_ros() -> None:
+    """What the sandbox imports to run a mission: no Redis client, Django, ROS 2 or validator."""
+    import subprocess
+    import sys
+
+    from missions.sandbox.process import CHILD_ENV, CHILD_PATH
+
+    probe = (
+        f"import sys; sys.path[:0] = {CHILD_PATH!r}; import missions.sandbox.child; "
+        "print(sorted({m.split('.')[0] for m in sys.modules}))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-I", "-S", "-c", probe],
+        env=CHILD_ENV,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    loaded = set(ast.literal_eval(done.stdout))
+    assert not loaded & {"redis", "django", "rclpy", "jsonschema", "fleet", "pymavlink", "psutil"}, loaded
