@@ -68,7 +68,8 @@ class RequestHandler:
         self._max_in_flight = max_in_flight
         self._lock = threading.Lock()
         self._tickets: dict[int, Ticket] = {}
-        self._seen: set[int] = set()
+        #: Request ids only increase (the sandbox numbers them as it writes them).
+        self._last_id = 0
         limits = session.spec.limits
         self._log_left = limits.max_log_bytes
         # The sandbox already keeps to the rate; headroom for its batching.
@@ -109,8 +110,8 @@ class RequestHandler:
     # -- requests ------------------------------------------------------------------------------
     def _call(self, message: dict[str, Any]) -> None:
         call_id, op, args = message.get("id"), message.get("op"), message.get("args")
-        if type(call_id) is not int or call_id in self._seen:
-            raise Violation(f"request id {str(call_id)[:40]!r} is not a new number")
+        if type(call_id) is not int or call_id <= self._last_id:
+            raise Violation(f"request id {str(call_id)[:40]!r} is not a new number (above {self._last_id})")
         if op not in protocol.OPS or not isinstance(args, dict) or not set(args) <= protocol.OPS[op]:
             raise Violation(
                 f"request {str(op)[:40]!r} with arguments {str(args)[:200]} is not one of the protocol"
@@ -121,7 +122,7 @@ class RequestHandler:
         with self._lock:
             if len(self._tickets) >= self._max_in_flight:
                 raise Violation(f"more than {self._max_in_flight} requests at once")
-            self._seen.add(call_id)
+            self._last_id = call_id
             self._tickets[call_id] = ticket
         if op in INLINE_OPS:
             self._serve(call_id, op, args, line, ticket)

@@ -218,7 +218,7 @@ class Supervisor:
         box = self.box
         if box is None:
             return
-        if not self.requests.done.is_set():
+        if not self.requests.done.is_set() and box.alive():
             box.send({"t": "stop"})
             self.requests.done.wait(self.session.spec.limits.stop_grace_s)
         box.close_input()  # the child exits when it reads the end of its input

@@ -159,10 +159,13 @@ class Runtime:
         A refusal raises the :class:`MissionFailure` with the cause the supervisor gave."""
         sub = self.current()
         self.check_stop(sub)
-        call, call_id = _Call(), next(self._ids)
-        with self._lock:
-            self._calls[call_id] = call
-        self.send({"t": "call", "id": call_id, "op": op, "args": args, "sub": sub.name, "line": sub.line})
+        call = _Call()
+        with self._wlock:  # ids go out in increasing order: the supervisor refuses any other
+            call_id = next(self._ids)
+            with self._lock:
+                self._calls[call_id] = call
+            message = {"t": "call", "id": call_id, "op": op, "args": args, "sub": sub.name, "line": sub.line}
+            protocol.write_frame(self._wfile, message)
         sub.waiting = call.event
         try:
             if not sub.stopping.is_set():

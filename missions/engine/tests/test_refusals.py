@@ -63,11 +63,13 @@ def test_a_message_outside_the_protocol_is_a_violation(handler: Any, message: di
         requests.handle(message)
 
 
-def test_a_request_id_used_twice_is_a_violation(handler: Any) -> None:
+def test_a_request_id_used_twice_or_going_back_is_a_violation(handler: Any) -> None:
     requests, _, _ = handler
     requests.handle(call("disable", {"name": "x"}, call_id=7))
     with pytest.raises(Violation, match="not a new number"):
         requests.handle(call("disable", {"name": "x"}, call_id=7))
+    with pytest.raises(Violation, match=r"not a new number \(above 7\)"):
+        requests.handle(call("disable", {"name": "x"}, call_id=3))
 
 
 def test_more_requests_at_once_than_subroutines_is_a_violation(handler: Any) -> None:
