@@ -300,7 +300,7 @@ def namespace(runtime: Runtime) -> dict[str, Any]:  # noqa: PLR0915 -- one closu
         "ANY": ANY,
         "channel": Channel(runtime),
         "_print_": lambda _getattr=None: _Print(runtime),
-        "_trace_": runtime.trace,
+        "_trace_": runtime.trace_hook(),
         **UNITS,
         **DIRECTIONS,
         **{name: SensorType(name) for name in COMMON_SENSORS},

@@ -50,12 +50,14 @@ def traceback_line(tb: Any) -> int | None:
 
 
 class Subroutine:
-    __slots__ = ("done", "error", "line", "name", "result", "stopping", "waiting")
+    __slots__ = ("done", "error", "line", "name", "result", "stopped", "stopping", "waiting")
 
     def __init__(self, name: str):
         self.name = name
         self.line: int | None = None
         self.stopping = threading.Event()
+        #: ``stopping`` as a plain flag, for the check before every statement (a method call less).
+        self.stopped = False
         self.done = threading.Event()
         #: The event of the request this subroutine waits on, so a stop can wake it.
         self.waiting: threading.Event | None = None
@@ -63,6 +65,7 @@ class Subroutine:
         self.error: BaseException | None = None
 
     def stop(self) -> None:
+        self.stopped = True
         self.stopping.set()
         waiting = self.waiting
         if waiting is not None:
@@ -233,7 +236,7 @@ class Runtime:
                 f"run() would start more than {self._max_subroutines} subroutines running at once"
             )
         if self._stopping.is_set():
-            sub.stopping.set()
+            sub.stop()
         threading.Thread(target=self._body, args=(sub, fn), name=label, daemon=True).start()
         return Handle(sub)
 
@@ -285,14 +288,20 @@ class Runtime:
             cond.wait(POLL_S)
 
     # -- trace and log -------------------------------------------------------------------------
-    def trace(self, line: int) -> None:
-        """The ``_trace_`` hook before every statement: a stop point and a trace step."""
-        sub = self._local.sub
-        if sub.stopping.is_set():
-            raise MissionStopped
-        if line != sub.line:
-            sub.line = line
-            self._trace.offer((now_ms(), line, sub.name))
+    def trace_hook(self) -> Callable[[int], None]:
+        """The ``_trace_`` hook run before every statement: a stop point and a trace step. A
+        closure over locals: it runs millions of times in a busy mission."""
+        local, offer = self._local, self._trace.offer
+
+        def trace(line: int) -> None:
+            sub = local.sub
+            if sub.stopped:
+                raise MissionStopped
+            if line != sub.line:
+                sub.line = line
+                offer((time.time_ns() // 1_000_000, line, sub.name))
+
+        return trace
 
     def trace_loop(self) -> None:
         while True:
