@@ -38,6 +38,7 @@ __all__ = [
     "SourceProblem",
     "run_mission",
     "validate_source",
+    "warm_up",
 ]
 
 #: What every drone a mission still holds does when the mission fails or is cancelled.
@@ -214,11 +215,17 @@ class MissionControl:
             self._on_heartbeat()
 
     def next_event(self, timeout_s: float) -> ControlEvent | None:
-        """The oldest event not yet taken, waiting up to ``timeout_s`` (the engine's side)."""
+        """The oldest event not yet taken, waiting up to ``timeout_s`` or until :meth:`wake`
+        (the engine's side)."""
         with self._cond:
             if not self._events:
                 self._cond.wait(timeout_s)
             return self._events.popleft() if self._events else None
+
+    def wake(self) -> None:
+        """End a :meth:`next_event` wait now (the engine's side: the run has a verdict)."""
+        with self._cond:
+            self._cond.notify_all()
 
     def _push(self, event: ControlEvent) -> None:
         with self._cond:
@@ -255,6 +262,14 @@ def run_mission(
     from missions.engine.supervisor import run
 
     return run(spec, fleet, recorder, control, plugins if plugins is not None else default_registry())
+
+
+def warm_up() -> None:
+    """Start this process's spare sandboxes now (in the background), so that the first mission it
+    runs does not wait for an interpreter to start: call it when a worker process starts."""
+    from missions.sandbox.process import spares
+
+    spares().fill()
 
 
 _default_registry: PluginRegistry | None = None

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 from fleet.client import FleetClient
@@ -68,9 +69,16 @@ class SafeRecorder:
 
 class Session:
     def __init__(
-        self, spec: MissionSpec, fleet: FleetClient, recorder: SafeRecorder, registry: PluginRegistry
+        self,
+        spec: MissionSpec,
+        fleet: FleetClient,
+        recorder: SafeRecorder,
+        registry: PluginRegistry,
+        on_verdict: Callable[[], None] = lambda: None,
     ):
         self.spec = spec
+        #: Called once the run has its verdict (the supervisor's loop wakes up to end it).
+        self._on_verdict = on_verdict
         self.fleet = fleet
         self.recorder = recorder
         self.ending = threading.Event()
@@ -92,6 +100,7 @@ class Session:
             self._verdict = Outcome(cause.status, cause, detail, line)
         self.ending.set()
         self.pause.close()
+        self._on_verdict()
         return True
 
     @property

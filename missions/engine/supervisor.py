@@ -51,7 +51,7 @@ def run(
     plugins: PluginRegistry,
 ) -> Outcome:
     safe = SafeRecorder(recorder)
-    session = Session(spec, fleet, safe, plugins)
+    session = Session(spec, fleet, safe, plugins, on_verdict=control.wake)
     supervisor = Supervisor(session, control)
     try:
         return supervisor.run()

@@ -125,6 +125,10 @@ class Spares:
         self._spares: deque[SandboxProcess] = deque()
         self._starting = 0
 
+    def fill(self) -> None:
+        """Start the spares now, in the background."""
+        threading.Thread(target=self._refill, name="sandbox-spares", daemon=True).start()
+
     def take(self) -> SandboxProcess:
         with self._lock:
             while self._spares:
@@ -134,7 +138,7 @@ class Spares:
                 box.kill()
             else:
                 box = None
-        threading.Thread(target=self._refill, name="sandbox-spares", daemon=True).start()
+        self.fill()
         return box if box is not None else SandboxProcess()
 
     def _refill(self) -> None:
@@ -152,13 +156,18 @@ _spares: Spares | None = None
 _spares_lock = threading.Lock()
 
 
-def start_sandbox(init: dict[str, Any]) -> SandboxProcess:
-    """A sandbox running ``init``'s mission: a spare when one is ready (``FLEETDECK_MISSION_SPARES``
-    of them are kept per worker process, 1 by default, 0 for none)."""
-    global _spares  # noqa: PLW0603 -- one pool per worker process, made on first use
+def spares() -> Spares:
+    """This process's spare sandboxes (``FLEETDECK_MISSION_SPARES`` of them, 1 by default, 0 for
+    none), made on first use."""
+    global _spares  # noqa: PLW0603 -- one pool per worker process
     with _spares_lock:
         if _spares is None:
             _spares = Spares(env_int("FLEETDECK_MISSION_SPARES", 1, os.environ, minimum=0, maximum=16))
-    box = _spares.take()
+        return _spares
+
+
+def start_sandbox(init: dict[str, Any]) -> SandboxProcess:
+    """A sandbox running ``init``'s mission: a spare when one is ready."""
+    box = spares().take()
     box.begin(init)
     return box

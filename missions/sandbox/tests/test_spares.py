@@ -22,3 +22,11 @@ def test_a_spare_is_handed_out_and_a_dead_one_is_never() -> None:
         box.close_input()
         assert box.wait(30) == 0  # a spare whose supervisor lets go of it exits by itself
         box.kill()
+
+
+def test_warming_up_starts_the_spares_before_any_mission() -> None:
+    from missions.engine.api import warm_up
+    from missions.sandbox.process import spares
+
+    warm_up()
+    wait_for(lambda: len(spares()._spares) >= 1 and spares()._spares[0].alive(), "a spare started")
