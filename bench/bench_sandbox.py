@@ -3,7 +3,8 @@
 Runs missions through ``missions.engine.api.run_mission`` (a real sandbox process each) and prints:
 
 - start: ``run_mission`` called -> the mission's first log line arrives (p50/p99), and -> returned,
-  for missions arriving at an idle worker (a spare sandbox ready) and back to back;
+  for the first mission of a process, for missions arriving at an idle worker (a spare sandbox
+  ready) and back to back;
 - local DSL call (``distance(p, q)``, no fleet): per call in the sandbox vs. the same function called
   directly in this process; the difference is RestrictedPython's guards and the trace hooks;
 - statement: ``n = n + 1`` in the sandbox vs. plain ``exec`` (the trace hook before each statement);
@@ -80,9 +81,14 @@ def ms(seconds: float) -> float:
 
 
 def bench_start(fleet: Any, runs: int) -> dict[str, float]:
-    """Missions arriving at an idle worker (a spare sandbox is ready), then back to back (the
-    spare started for the previous one may still be starting)."""
-    results = {}
+    """The first mission of a process (no spare sandbox yet: an interpreter starts for it), then
+    missions arriving at an idle worker (a spare is ready), then back to back (the spare started
+    for the previous one may still be starting)."""
+    from missions.engine.api import warm_up
+
+    rec, _, started = mission('log("up")\n', fleet)
+    results = {"cold_first_log_ms": ms(rec.lines[0][0] - started)}
+    warm_up()
     for name, pause_s in (("idle", 1.0), ("back_to_back", 0.0)):
         first, total = [], []
         for _ in range(runs):
