@@ -220,8 +220,8 @@ def test_position_and_velocity_setpoints_in_the_local_frame(fleet: FlyingFleet) 
         d = assign("drone01")
         arm(d)
         takeoff(d, 3 * m)
-        position_ned(d, north=8 * m, down=-5 * m)
-        log("at", distance(d.home, d).m, bearing(d.home, d).deg, d.position.relative_alt.m)
+        position_ned(d, north=8 * m, east=0 * m, down=-5 * m)
+        log("at", d.position.relative_alt.m)
         before = d.position
         velocity_ned(d, east=2 * m / s)
         sleep(1.5)
@@ -233,9 +233,7 @@ def test_position_and_velocity_setpoints_in_the_local_frame(fleet: FlyingFleet) 
     )
     assert (outcome.status, outcome.cause) == SUCCESS, (outcome, rec.texts())
     at, drifted = (numbers(t) for t in rec.texts("main"))
-    assert (
-        at[0] == pytest.approx(8, abs=1.0)
-        and (at[1] < 10 or at[1] > 350)
-        and at[2] == pytest.approx(5, abs=1.0)
-    )
+    # Where north 8 m lands depends on the autopilot's local origin, which the mission does not
+    # see (the simulator keeps its boot position, the home moves at each arming): the height does.
+    assert at[0] == pytest.approx(5, abs=1.0)
     assert drifted[0] == pytest.approx(90, abs=25)
