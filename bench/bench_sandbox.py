@@ -36,10 +36,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import bridge_env, migrate, percentile, start_bridge
-
-from agent.ros_env import apply_defaults
-from tests.isolation import claim_ros_domain
+from common import bridge_env, migrate, percentile, private_ros_domain, start_bridge
 
 REDIS_DB = 13
 DRONE = "bench01"
@@ -216,10 +213,7 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=2000)
     args = parser.parse_args()
 
-    apply_defaults()
-    claim = claim_ros_domain()
-    os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    claim = private_ros_domain()
     import rclpy
     import redis
 

@@ -7,6 +7,7 @@ ROS 2 topics), so a benchmark never touches the developer's database or another 
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -26,7 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from tests.isolation import free_port  # noqa: E402
+from agent.ros_env import apply_defaults  # noqa: E402
+from tests.isolation import DomainClaim, claim_ros_domain, free_port  # noqa: E402
 
 __all__ = [
     "ROOT",
@@ -38,6 +40,7 @@ __all__ = [
     "free_port",
     "migrate",
     "percentile",
+    "private_ros_domain",
     "redis_server_pid",
     "start_bridge",
     "start_daphne",
@@ -55,6 +58,16 @@ def percentile(values: Iterable[float], q: float) -> float:
     if not ordered:
         return float("nan")
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def private_ros_domain() -> DomainClaim:
+    """A ROS 2 domain of this run, discovery kept on this host, exported before rclpy is imported
+    (so that this process and every child it starts use it); release the claim at the end."""
+    apply_defaults()
+    claim = claim_ros_domain()
+    os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return claim
 
 
 def wake_up_lateness(seconds: float = 2.0, sleep_s: float = 0.001) -> dict[str, float]:

@@ -134,12 +134,6 @@ class Coordinates(Locatable):
         relative = None if self._relative_alt is None else self._relative_alt + up
         return Coordinates(lat, lon, alt, heading=self._heading, relative_alt=relative)
 
-    def as_dict(self) -> dict[str, float]:
-        body = {"lat": self._lat, "lon": self._lon}
-        if self._alt is not None:
-            body["alt"] = self._alt
-        return body
-
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Coordinates) and (self._lat, self._lon, self._alt) == (
             other._lat,

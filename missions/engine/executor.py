@@ -66,10 +66,6 @@ class Pause:
         self._paused = False
         self._closed = False
 
-    @property
-    def paused(self) -> bool:
-        return self._paused
-
     def set(self, paused: bool) -> bool:
         """Returns whether it changed."""
         with self._cond:

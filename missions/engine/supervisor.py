@@ -206,8 +206,12 @@ class Supervisor:
         session.holdings.release_all()
         if problems:
             session.log(f"could not release: {'; '.join(problems)}")
-        if self.requests.trace_dropped:
-            session.log(f"trace: {self.requests.trace_dropped} steps over the rate limit were not recorded")
+        skipped = self.requests.trace_coalesced + self.requests.trace_dropped
+        if skipped:
+            session.log(
+                f"trace: {skipped} steps over the rate limit were not recorded "
+                "(each subroutine's latest step was)"
+            )
         session.recorder.status(
             verdict.status, at_ms=now_ms(), cause=verdict.cause, detail=verdict.detail, line=verdict.line
         )

@@ -132,6 +132,8 @@ def test_a_busy_loop_is_traced_at_a_bounded_rate_ending_on_its_last_line(bare_fl
     assert result(outcome) == SUCCESS, outcome
     lines = rec.lines("main")
     assert lines[-1] == 5 and 5 <= len(lines) < 200, lines
+    [note] = [t for t in rec.texts("engine") if t.startswith("trace: ")]
+    assert "steps over the rate limit were not recorded" in note
 
 
 def test_a_script_error_names_the_exception_and_its_line(bare_fleet: FleetClient) -> None:
