@@ -121,8 +121,8 @@ class Session:
         with self._assign_lock:  # two subroutines assigning at once must not both pick one drone
             ids = self.assigner.acquire(requirements, exclude=self.holdings.active())
             slots = [self.holdings.add(i, r.kind, r.sensors) for i, r in zip(ids, requirements, strict=True)]
-        for slot in slots:
-            self.log(f"assigned {slot.drone_id} ({requirements[slots.index(slot)]})")
+        for slot, requirement in zip(slots, requirements, strict=True):
+            self.log(f"assigned {slot.drone_id} as {requirement}")
         self.plugins.drones_changed()
         return slots
 

@@ -124,6 +124,7 @@ class Runtime:
         self._stopping = threading.Event()
         self._failed = False
         self._max_subroutines = int(limits["max_subroutines"])
+        self._memory_mb = int(limits["memory_mb"])
         self._log_max = self._log_left = int(limits["max_log_bytes"])
         self._trace = TraceThrottle(float(limits["trace_rate"]))
         set_failure_hook(self._on_failure)
@@ -253,7 +254,9 @@ class Runtime:
                 sub, exc, "recursion_limit", f"recursion deeper than {sys.getrecursionlimit()} calls"
             )
         except MemoryError as exc:
-            self._fail_from(sub, exc, "memory_limit", "the mission ran out of memory")
+            self._fail_from(
+                sub, exc, "memory_limit", f"the mission ran out of its {self._memory_mb} MiB of memory"
+            )
         except BaseException as exc:  # the mission's own bug: whatever it raised fails the mission
             self._fail_from(sub, exc, "script", f"{type(exc).__name__}: {exc}")
         finally:

@@ -44,6 +44,7 @@ def test_a_memory_bomb_ends_at_the_memory_limit(bare_fleet: FleetClient) -> None
     assert (outcome.status, outcome.cause, outcome.line) == (MissionStatus.FAILED, Cause.MEMORY_LIMIT, 1), (
         outcome
     )
+    assert outcome.detail == "the mission ran out of its 512 MiB of memory"
 
 
 def test_memory_eaten_bit_by_bit_ends_at_the_memory_limit(bare_fleet: FleetClient) -> None:
