@@ -86,6 +86,8 @@ class PluginHost:
         self._running: dict[str, _Running] = {}
 
     def enable(self, name: str, params: dict[str, Any]) -> dict[str, Any]:
+        if self._session.ending.is_set():  # the mission is over: nothing may start beside it now
+            raise Stopped
         try:
             spec, resolved = self._registry.resolve(name, params)
         except PluginError as exc:

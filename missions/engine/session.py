@@ -135,6 +135,8 @@ class Session:
     def replace(self, handle: int, ticket: Ticket) -> str:
         """Put the closest free drone where the handle's drone is; the old one flies home and
         leaves the mission. ``irreplaceable`` for a drone the mission asked for by id or sensors."""
+        if self.ending.is_set():
+            raise Stopped
         slot = self.holdings.slot(handle)
         old_id = slot.drone_id
         if not slot.replaceable:
