@@ -104,3 +104,32 @@ def test_an_oversized_or_malformed_frame_is_a_protocol_violation() -> None:
     cut = io.BytesIO(protocol.encode({"t": "done"})[:-2])
     with pytest.raises(protocol.ProtocolViolation, match="closed in the middle"):
         protocol.read_frame(cut, protocol.MAX_CHILD_FRAME, protocol.CHILD_MESSAGES)
+
+
+def test_after_the_verdict_a_late_request_starts_nothing(bare_fleet: FleetClient) -> None:
+    from plugins.registry import PluginSpec
+
+    started: list[str] = []
+
+    class Plugin:
+        def __init__(self, params: Any):
+            started.append("built")
+
+        def start(self, ctx: Any) -> None: ...
+
+        def on_telemetry(self, ctx: Any, drone_id: str) -> None: ...
+
+        def stop(self, ctx: Any) -> None: ...
+
+    recorder = MemoryRecorder()
+    registry = PluginRegistry([PluginSpec("late", "1.0", Plugin)])
+    session = Session(mission_spec("pass"), bare_fleet, SafeRecorder(recorder), registry)
+    replies: list[dict[str, Any]] = []
+    requests = RequestHandler(session, replies.append, max_in_flight=4)
+    slot = session.holdings.add("drone01", "any")
+    session.conclude(Cause.USER, None, None)
+    requests.handle(call("enable", {"name": "late", "params": {}}, call_id=1))
+    requests.handle(call("replace", {"handle": slot.handle}, call_id=2))
+    wait_for(lambda: not requests._tickets, "both requests handled")
+    assert (started, recorder.plugin_updates, replies) == ([], [], [])
+    assert session.holdings.resolve(slot.handle) == "drone01"
