@@ -11,18 +11,22 @@ Rules:
 - a drone must pass the pre-flight check (:func:`preflight`): free, not silent, a 3-D GPS fix, no
   failed health check, battery above the minimum, and commandable (not in error or manual mode);
   the most specific reason is the one given;
-- the fleet bridge's assign request is the lock: it refuses a drone another mission took meanwhile,
-  and the next candidate is tried. If one requirement cannot be met, every drone taken by this
-  ``assign`` is released again and the mission fails with ``requirements``, naming why each drone
-  was refused.
+- one mission assigns at a time (a lock in Redis), so a multi-drone ``assign`` is all or nothing
+  across missions, and the fleet bridge's assign request decides for each drone (it refuses one
+  that is no longer assignable, and the next candidate is tried). If one requirement cannot be met,
+  every drone taken by this ``assign`` is released again and the mission fails with
+  ``requirements``, naming why each drone was refused.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
+
+from redis.exceptions import LockError, RedisError
 
 from agent.geo import haversine_m
 from agent.protocol.schemas import DRONE_ID_PATTERN, FIX_TYPES
@@ -40,6 +44,11 @@ _SENSOR = re.compile(r"^[a-z][a-z0-9_]{0,31}(?![\s\S])")
 _PRIORITY = {"id": 0, "sensors": 1, "near": 2, "any": 3}
 #: Reasons listed in a ``requirements`` failure, at most.
 MAX_REASONS = 8
+#: The lock every mission's assignment holds (in the fleet client's Redis), its expiry should
+#: a worker die holding it, and how long a mission waits for its turn.
+ASSIGN_LOCK = "fd:missions:assign-lock"
+LOCK_TTL_S = 30.0
+LOCK_WAIT_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -177,7 +186,28 @@ class Assigner:
 
     def acquire(self, requirements: list[Requirement], exclude: Iterable[str] = ()) -> list[str]:
         """One drone id per requirement, in the requirements' order, all assigned to the mission;
-        raises ``requirements`` (nothing kept) when one cannot be met."""
+        raises ``requirements`` (nothing kept) when one cannot be met.
+
+        Every mission's acquisition holds one Redis lock (:data:`ASSIGN_LOCK`): without it two
+        missions each wanting two of the last two drones could take one each and both fail; with
+        it the first gets both and the second finds none. The bridge still has the last word on
+        each drone (one that timed out meanwhile is refused and the next candidate tried)."""
+        lock = self._fleet.redis.lock(ASSIGN_LOCK, timeout=LOCK_TTL_S, blocking_timeout=LOCK_WAIT_S)
+        try:
+            if not lock.acquire():
+                raise MissionAbort(
+                    Cause.REQUIREMENTS,
+                    f"no turn to assign drones within {LOCK_WAIT_S:g} s (other missions held it)",
+                )
+        except RedisError as exc:
+            raise MissionAbort(Cause.REQUIREMENTS, f"cannot take the assignment lock: {exc}") from None
+        try:
+            return self._acquire(requirements, exclude)
+        finally:
+            with contextlib.suppress(LockError, RedisError):  # expired: nothing left to release
+                lock.release()
+
+    def _acquire(self, requirements: list[Requirement], exclude: Iterable[str]) -> list[str]:
         taken: dict[int, str] = {}
         try:
             views = self._fleet.drones()

@@ -8,7 +8,10 @@ The drones stand apart on an east-west line (``SPACING_M``), so "the closest dro
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +19,8 @@ import redis
 import yaml
 
 from agent.sim.config import DEFAULT_ALT, DEFAULT_LAT, DEFAULT_LON
-from fleet.client import FleetClient
+from fleet.client import BridgeTimeout, FleetClient
+from fleet.domain.errors import CommandNotAdmitted
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
 from fleet.tests.hooks import CALLS_KEY
@@ -116,12 +120,12 @@ class FlyingFleet:
             lambda: "temperature" not in self.client.drone(drone_id).drone.sensors, 30, "the sensor lost"
         )
 
-    def restart_agent(self, drone_id: str, kill: bool = False) -> None:
-        """Stop the drone's agent (SIGKILL with ``kill``) and start it again."""
-        import signal
+    def stop_agent(self, drone_id: str) -> None:
+        """Kill the drone's agent (SIGKILL: it says nothing more); :meth:`start_agent` brings it back."""
+        self.agents[self.ids.index(drone_id)].stop(signal.SIGKILL)
 
+    def start_agent(self, drone_id: str) -> None:
         index = self.ids.index(drone_id)
-        self.agents[index].stop(signal.SIGKILL if kill else signal.SIGINT)
         self.agents[index] = Agent(drone_id, self._agent_config(self.sims[index]), self.tmp)
 
     def position(self, drone_id: str) -> tuple[float, float]:
@@ -151,21 +155,33 @@ class FlyingFleet:
         """Every drone landed, disarmed, free, faults cleared: the state each test starts from."""
         for drone_id in list(self.sensors):
             self.detach_temperature(drone_id)
-        for index, drone_id in enumerate(self.ids):
-            sim = self.sims[index]
+        for sim in self.sims:
             for fault in ("gps_loss", "rc_takeover", "link_loss"):
                 sim.fault(0, fault=fault, clear=True)
             for check in ("accel", "gps"):
                 sim.fault(0, fault="health_fail", check=check, clear=True)
             sim.fault(0, fault="battery_drop", fraction=1.0)
-            view = self.client.drone(drone_id)
-            if view is not None and view.drone.mission_id is not None:
-                self.client.release_mission(drone_id, view.drone.mission_id)
-            telem = (view.telemetry if view else None) or {}
-            if telem.get("armed") and telem.get("landed_state") != "on_ground":
-                self.client.send_command(drone_id, {"mode": "action", "cmd": "land"}, OPERATOR)
         self.redis.delete(CALLS_KEY)
-        self.wait_ready(self.ids, 120)
+        wait_until(lambda: all([self._settle(d) for d in self.ids]), 150, f"{self.ids} ready on the ground")
+
+    def _settle(self, drone_id: str) -> bool:
+        """One step towards ready: free it, land it if it flies; whether it is ready. A drone
+        just out of a fault may refuse for a moment (still manual, still in error): try again."""
+        if self.ready(drone_id):
+            return True
+        view = self.client.drone(drone_id)
+        if view is None:
+            return False
+        with contextlib.suppress(CommandNotAdmitted, BridgeTimeout):
+            if view.drone.mission_id is not None:
+                self.client.release_mission(drone_id, view.drone.mission_id)
+            telem = view.telemetry or {}
+            flying = telem.get("armed") and telem.get("landed_state") != "on_ground"
+            landing = view.drone.current_command is not None and view.drone.current_command.cmd == "land"
+            if flying and not landing:
+                self.client.send_command(drone_id, {"mode": "action", "cmd": "land"}, OPERATOR)
+        time.sleep(0.5)
+        return False
 
     def outputs(self) -> str:
         procs = [self.bridge, *self.agents, *self.sims, *self.sensors.values()]

@@ -143,8 +143,11 @@ def test_a_silent_drone_fails_the_mission_with_timeout(fleet: FlyingFleet, end_r
         **attached(end_requests, "t-silent"),
     )
     mission.wait_log(lambda t: t == "up", "the drone assigned")
-    fleet.restart_agent("drone02", kill=True)
-    outcome = mission.wait(60)
+    fleet.stop_agent("drone02")
+    try:
+        outcome = mission.wait(60)
+    finally:
+        fleet.start_agent("drone02")
     assert result(outcome) == (MissionStatus.FAILED, Cause.TIMEOUT), outcome
     assert (outcome.detail or "").startswith("drone02: no message for")
 
