@@ -36,7 +36,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import bridge_env, migrate, percentile, private_ros_domain, start_bridge
+from common import bridge_env, migrate, percentile, ros_bench_session, start_bridge
 
 REDIS_DB = 13
 DRONE = "bench01"
@@ -213,19 +213,21 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=2000)
     args = parser.parse_args()
 
-    claim = private_ros_domain()
+    with ros_bench_session() as base_url:
+        results = run_all(base_url.rsplit("/", 1)[0] + f"/{REDIS_DB}", args.runs, args.calls)
+    print(json.dumps(results, indent=1))
+
+
+def run_all(redis_url: str, runs: int, calls: int) -> dict[str, Any]:
     import rclpy
     import redis
 
     from fleet.client import FleetClient
     from fleet.domain.settings import FleetSettings
-    from webapp.redis_server import ensure_redis
 
     rclpy.init()
-    redis_url = ensure_redis().rsplit("/", 1)[0] + f"/{REDIS_DB}"
     client = redis.Redis.from_url(redis_url)
     client.flushdb()
-    print(f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}", flush=True)
     fleet = FleetClient(redis_url, settings=FleetSettings(drone_timeout_ms=60_000))
     results: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="bench-sandbox-") as tmp:
@@ -236,24 +238,23 @@ def main() -> None:
         try:
             while fleet.drone(DRONE) is None:
                 time.sleep(0.1)
-            results["start"] = bench_start(fleet, args.runs)
+            results["start"] = bench_start(fleet, runs)
             print("start", results["start"], flush=True)
-            results["local_dsl_call"] = bench_local(fleet, args.calls * 10)
+            results["local_dsl_call"] = bench_local(fleet, calls * 10)
             print("local DSL call (distance)", results["local_dsl_call"], flush=True)
-            results["statement"] = bench_statement(fleet, args.calls * 100)
+            results["statement"] = bench_statement(fleet, calls * 100)
             print("statement (n = n + 1)", results["statement"], flush=True)
-            results["fleet_dsl_call"] = bench_fleet_call(fleet, args.calls)
+            results["fleet_dsl_call"] = bench_fleet_call(fleet, calls)
             print("fleet DSL call (d.battery)", results["fleet_dsl_call"], flush=True)
-            results["cancel"] = bench_cancel(fleet, max(3, args.runs // 4))
+            results["cancel"] = bench_cancel(fleet, max(3, runs // 4))
             print("cancel", results["cancel"], flush=True)
         finally:
             publisher.stop()
             bridge.stop()
     print(f"load average {os.getloadavg()[0]:.2f}")
-    print(json.dumps(results, indent=1))
     client.flushdb()
     rclpy.shutdown()
-    claim.release()
+    return results
 
 
 if __name__ == "__main__":

@@ -26,22 +26,34 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
-from agent import geo
 from agent.config import AgentConfig
 from agent.control import commands as c
 from agent.control.link import GroundLink
 from agent.control.status import command_status, log_line, system_status
-from agent.control.tracker import Tracked, climbed_enough_for_queued, finished, in_air, landed
+from agent.control.targets import (
+    Reference,
+    TargetError,
+    goto_target,
+    position_ned_reference,
+    takeoff_reference,
+)
+from agent.control.tracker import (
+    Tracked,
+    climbed_enough_for_queued,
+    finished,
+    in_air,
+    landed,
+    turn_steps,
+)
 from agent.mavlink.driver import CommandRejected, DriverError, FlightController, GlobalTarget, NotConnected
-from agent.mavlink.vehicle import GlobalPosition, VehicleState
-from agent.protocol import ProtocolError, decode, loads, validate_command
+from agent.mavlink.vehicle import VehicleState
+from agent.protocol import ProtocolError, decode, loads, now_ms, validate_command
+from agent.protocol.freshness import staleness
 from agent.protocol.schemas import CMD_ID, MAX_MESSAGE_BYTES
 
 log = logging.getLogger("agent.control")
 
 DISCONNECTED = "flight controller disconnected"
-#: Below this horizontal distance "face the target" keeps the heading: the bearing is noise.
-FACE_TARGET_MIN_DISTANCE_M = 1.0
 
 #: How late a mode change the agent asked for may show up in the snapshots, seconds.
 MODE_LAG_GRACE_S = 3.0
@@ -79,6 +91,9 @@ class CommandCore:
         self._in_manual = False
         #: Monotonic time the agent last asked for each mode (see _requested_lately).
         self._requested_at: dict[str, float] = {}
+        #: The target and heading of the last command that finished, while the drone still holds
+        #: them: relative commands start from here (see agent/control/targets.py).
+        self._reference: Reference | None = None
 
     # ------------------------------------------------------------------ inputs
 
@@ -119,6 +134,12 @@ class CommandCore:
             self._reject_invalid(obj, exc)
             return
         command = c.parse_command(obj, self.config)
+        cfg = self.config
+        stale = staleness(obj, now_ms(), ttl_ms=cfg.command_ttl_ms, tolerance_ms=cfg.clock_tolerance_ms)
+        if stale is not None:
+            self.counters[f"{stale.reason}_command"] += 1
+            self._status(command, "failure", reason=stale.reason, detail=stale.detail)
+            return
         state = self.fc.state()
         if not state.connected:
             self._fail(command, DISCONNECTED)
@@ -166,7 +187,9 @@ class CommandCore:
             return
         if isinstance(cmd, c.Takeoff):
             if self._call(cmd, self.fc.takeoff, cmd.relative_alt_m):
-                self._replace_running(Tracked(cmd, target_relative_alt_m=cmd.relative_alt_m), "other")
+                reference = takeoff_reference(state, self._reference, cmd.relative_alt_m)
+                tracked = Tracked(cmd, target_relative_alt_m=cmd.relative_alt_m, reference=reference)
+                self._replace_running(tracked, "other")
                 self._status(cmd, "start", altitude=cmd.relative_alt_m)
         elif isinstance(cmd, c.Land):
             if self._call(cmd, self.fc.land):
@@ -181,11 +204,7 @@ class CommandCore:
         elif isinstance(cmd, c.Goto | c.Move):
             self._goto_or_queue(cmd, state)
         elif isinstance(cmd, c.Turn):
-            target = geo.normalize_deg(state.heading_deg + cmd.by_deg)
-            if self._call(cmd, self.fc.set_heading, target):
-                self._drop_queued()
-                self._replace_running(Tracked(cmd, target_heading_deg=target), "other")
-                self._status(cmd, "start")
+            self._start_turn(cmd, state)
         elif isinstance(cmd, c.Cancel):
             if self._call(cmd, self.fc.hold):
                 self._drop_queued()
@@ -236,38 +255,44 @@ class CommandCore:
         self._start_goto(cmd, state)
 
     def _start_goto(self, cmd: c.Goto | c.Move, state: VehicleState) -> None:
-        """Fly a goto or move. A target below the home altitude is refused: it would fly the drone
-        into the ground near home (AMSL altitudes are easy to confuse with relative ones)."""
-        position = state.position
-        if position is None:
-            self._fail(cmd, "no position fix")
-            return
-        heading = state.heading_deg
-        if isinstance(cmd, c.Goto):
-            alt = position.alt_amsl_m if cmd.alt_amsl_m is None else cmd.alt_amsl_m
-            target = GlobalPosition(cmd.lat_deg, cmd.lon_deg, alt)
-            yaw = heading if cmd.yaw_deg is None else geo.normalize_deg(cmd.yaw_deg)
-            if cmd.face_target:
-                distance = geo.haversine_m(position.lat_deg, position.lon_deg, cmd.lat_deg, cmd.lon_deg)
-                if distance >= FACE_TARGET_MIN_DISTANCE_M:
-                    yaw = geo.bearing_deg(position.lat_deg, position.lon_deg, cmd.lat_deg, cmd.lon_deg)
-        else:
-            north, east = geo.body_to_ned(cmd.right_m, cmd.forward_m, heading)
-            target = geo.offset_ned(position, north, east, -cmd.up_m)
-            yaw = heading
-        home = state.home
-        if home is not None and target.alt_amsl_m < home.alt_amsl_m:
-            self._fail(
-                cmd,
-                f"target altitude {target.alt_amsl_m:.2f}m AMSL is below the home altitude "
-                f"{home.alt_amsl_m:.2f}m AMSL",
-            )
+        """Fly a goto or move (refused when it cannot be aimed, see targets.goto_target)."""
+        try:
+            target, yaw = goto_target(cmd, state, self._reference)
+        except TargetError as exc:
+            self._fail(cmd, str(exc))
             return
         goal = GlobalTarget(target.lat_deg, target.lon_deg, target.alt_amsl_m, yaw, cmd.speed_mps)
         if self._call(cmd, self.fc.goto, goal):
-            tracked = Tracked(cmd, target=target)
+            tracked = Tracked(cmd, target=target, reference=Reference(target, yaw))
             self._replace_running(tracked, "other")
             self._status(cmd, "start", coords=tracked.coords)
+
+    def _start_turn(self, cmd: c.Turn, state: VehicleState) -> None:
+        """Turn by ``cmd.by_deg`` in steps the autopilot cannot take the short way round."""
+        reference = self._reference
+        start = state.heading_deg if reference is None else reference.heading_deg
+        steps = turn_steps(start, cmd.by_deg)
+        if self._call(cmd, self.fc.set_heading, steps[0], cmd.by_deg >= 0):
+            self._drop_queued()
+            held = Reference(None if reference is None else reference.position, steps[-1])
+            tracked = Tracked(cmd, target_heading_deg=steps[-1], turn_steps=steps, reference=held)
+            self._replace_running(tracked, "other")
+            self._status(cmd, "start")
+
+    def _advance_turn(self, running: Tracked, state: VehicleState) -> None:
+        """Send a turn's next step once the current one is nearly reached."""
+        heading = running.next_turn_step(state)
+        if heading is None:
+            return
+        assert isinstance(running.command, c.Turn)
+        try:
+            self.fc.set_heading(heading, running.command.by_deg >= 0)
+        except DriverError as exc:
+            reason = failure_reason(exc)
+            log.error("%s - Turn step to %.1f deg refused: %s", self.drone_id, heading, reason)
+            self._interrupt(f"turn step refused: {reason}")
+            return
+        running.turn_step += 1
 
     def _offboard(self, cmd: c.OffboardSetpoint, state: VehicleState) -> None:
         """Send a setpoint, starting offboard first when it is not active (seed §4.1.3)."""
@@ -276,17 +301,9 @@ class CommandCore:
         if not self._call(cmd, call, cmd.setpoint):
             return
         tracked = Tracked(cmd)
-        sp = cmd.setpoint
-        if sp.kind == "position_ned" and state.home is not None:
-            # Position setpoints are relative to home; unset axes stay where the drone is.
-            now = state.position or state.home
-            north, east, down = geo.ned_between(state.home, now)
-            tracked.target = geo.offset_ned(
-                state.home,
-                north if sp.north_m is None else sp.north_m,
-                east if sp.east_m is None else sp.east_m,
-                down if sp.down_m is None else sp.down_m,
-            )
+        if cmd.setpoint.kind == "position_ned":
+            tracked.reference = position_ned_reference(cmd.setpoint, state)
+            tracked.target = None if tracked.reference is None else tracked.reference.position
         self._drop_queued()
         self._replace_running(tracked, "offboard")
         self._status(cmd, "start", coords=tracked.coords)
@@ -295,23 +312,19 @@ class CommandCore:
         """Call the flight controller; a refusal becomes the command's ``failure`` status."""
         try:
             method(*args)
-        except CommandRejected as exc:
-            self._fail(cmd, exc.reason)
-            return False
-        except NotConnected:
-            self._fail(cmd, DISCONNECTED)
-            return False
         except DriverError as exc:
-            self._fail(cmd, str(exc) or type(exc).__name__)
+            self._fail(cmd, failure_reason(exc))
             return False
         return True
 
     # ------------------------------------------------------------------ running command
 
     def _replace_running(self, tracked: Tracked | None, expected: str) -> None:
-        """The flight controller accepted a new command: the old one is over."""
+        """The flight controller accepted a new command: the old one is over, and so is what the
+        drone held (the new command's own reference applies once it finishes)."""
         self._end_running()
         self.running = tracked
+        self._reference = None
         self._set_expected(expected)
 
     def _set_expected(self, expected: str | None) -> None:
@@ -335,6 +348,7 @@ class CommandCore:
     def _finish_running(self) -> None:
         if self.running is not None:
             running, self.running = self.running, None
+            self._reference = running.reference
             self._status(running.command, "finish", target=running)
 
     def _drop_queued(self, reason: str | None = None) -> None:
@@ -343,9 +357,11 @@ class CommandCore:
             self._status(queued, "cancel", reason=reason)
 
     def _interrupt(self, reason: str) -> None:
-        """An event the agent did not ask for ended whatever was running or queued."""
+        """An event the agent did not ask for ended whatever was running or queued, and whatever
+        the drone held."""
         self._drop_queued(reason)
         self._end_running(reason)
+        self._reference = None
 
     # ------------------------------------------------------------------ tracker
 
@@ -374,11 +390,13 @@ class CommandCore:
 
     def _reset_expectations(self) -> None:
         self._set_expected(None)
+        self._reference = None
         self._disarm_requested = False
         self._in_manual = False
 
     def _system_events(self, prev: VehicleState, state: VehicleState) -> None:
         if prev.armed and not state.armed:
+            self._reference = None
             if not self._disarm_requested:
                 self._system("disarm")
             self._disarm_requested = False
@@ -418,6 +436,9 @@ class CommandCore:
     def _track(self, state: VehicleState) -> None:
         if self._expected in ("land", "return") and landed(state):
             self._set_expected(None)  # down: a later goto is no longer "during a landing"
+        running = self.running
+        if running is not None and running.turn_steps and state.armed:
+            self._advance_turn(running, state)
         running = self.running
         if running is not None:
             if finished(running, state, self.config.acceptance_radius_m, self._clock()):
@@ -481,6 +502,15 @@ class CommandCore:
         )
         log.log(level, "%s", log_line(message, target))
         self._publish(message)
+
+
+def failure_reason(exc: DriverError) -> str:
+    """What a refused flight-controller call says in a status's ``reason``."""
+    if isinstance(exc, CommandRejected):
+        return exc.reason
+    if isinstance(exc, NotConnected):
+        return DISCONNECTED
+    return str(exc) or type(exc).__name__
 
 
 def _echo_cmd_id(obj: dict[str, Any]) -> str | None:

@@ -1,7 +1,7 @@
 """Flight-mode numbers of each autopilot and their MAVSDK-style names (seed Table 4.7).
 
 PX4 packs its mode into HEARTBEAT.custom_mode as ``main << 16 | sub << 24`` (px4_custom_mode.h);
-ArduPilot Copter uses plain numbers (see ../shared/notes/ardupilot-copter-mavlink.md). The names are
+ArduPilot Copter uses plain numbers (its ``Mode::Number``). The names are
 those MAVSDK reports, so the ground side sees the same vocabulary whatever flies.
 """
 
@@ -119,6 +119,7 @@ COPTER_MODE_NAMES = {number: name for name, number in COPTER_MODES.items()}
 COPTER_GUIDED = COPTER_MODES["GUIDED"]
 COPTER_RTL = COPTER_MODES["RTL"]
 COPTER_LAND = COPTER_MODES["LAND"]
+COPTER_BRAKE = COPTER_MODES["BRAKE"]
 
 _COPTER_NAMES = {
     "RTL": "return_to_launch",

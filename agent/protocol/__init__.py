@@ -9,9 +9,29 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from agent.protocol.codec import ProtocolError, decode, encode, loads, now_ms, validate, validate_command
+    from agent.protocol.codec import (
+        ProtocolError,
+        check_values,
+        decode,
+        encode,
+        loads,
+        now_ms,
+        parse,
+        validate,
+        validate_command,
+    )
 
-__all__ = ["ProtocolError", "decode", "encode", "loads", "now_ms", "validate", "validate_command"]
+__all__ = [
+    "ProtocolError",
+    "check_values",
+    "decode",
+    "encode",
+    "loads",
+    "now_ms",
+    "parse",
+    "validate",
+    "validate_command",
+]
 
 
 def __getattr__(name: str) -> Any:

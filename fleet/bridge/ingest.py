@@ -13,13 +13,14 @@ import collections
 import json
 import logging
 import queue
+import re
 import threading
 import time
 import uuid
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from agent.protocol import codec
+from agent.protocol import codec, freshness, schemas
 from fleet.bridge import cdr, intake, keys
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.db_writer import DbWriter, ms_to_datetime
@@ -32,11 +33,13 @@ from fleet.domain.events import (
     CommandUpdate,
     CriticalBatteryReturn,
     Event,
+    LiveStateRebuilt,
     LogLine,
     MissionEndRequested,
     SourceKind,
     event_to_dict,
 )
+from fleet.domain.settings import GROUND_CLOCK_TOLERANCE_MS
 from fleet.domain.updater import StatusUpdater
 
 log = logging.getLogger("fleet.bridge.ingest")
@@ -50,14 +53,24 @@ _WAKE = ("wake",)
 #: Commands whose sender waits on their reply list, at most (the oldest is forgotten first: its
 #: waiter has long timed out, ``FLEETDECK_CMD_WAIT_MAX_S`` is 60 s).
 MAX_WAITED = 10_000
+_DRONE_ID = re.compile(schemas.DRONE_ID_PATTERN)
 
 
 def _command_name(message: Any) -> tuple[str, str] | None:
-    """(droneId, cmdId) of a command message as it came, or None when it lacks either."""
+    """(droneId, cmdId) of a command message as it came, or None when it lacks either or they
+    could not name its channel and reply list (``keys.cmd_channel``)."""
     if not isinstance(message, dict):
         return None
     drone_id, cmd_id = message.get("droneId"), message.get("cmdId")
-    return (drone_id, cmd_id) if isinstance(drone_id, str) and isinstance(cmd_id, str) else None
+    if not isinstance(drone_id, str) or not isinstance(cmd_id, str):
+        return None
+    if not _DRONE_ID.search(drone_id) or not 0 < len(cmd_id) <= schemas.CMD_ID["maxLength"]:
+        return None
+    try:
+        codec.check_values(cmd_id)  # a lone surrogate cannot be written to Redis
+    except codec.ProtocolError:
+        return None
+    return drone_id, cmd_id
 
 
 def source_from_dict(data: Any) -> CommandSource:
@@ -113,6 +126,7 @@ class Ingest:
             "command": self._on_command,
             "request": self._on_request,
             "tick": self._on_tick,
+            "rebuild": self._on_rebuild,
         }
 
     # -- producers (any thread; never block) -----------------------------------------------------
@@ -142,6 +156,10 @@ class Ingest:
 
     def submit_tick(self) -> None:
         self._queue.put(("tick",))
+
+    def submit_rebuild(self) -> None:
+        """Redis lost the live state: write every drone again (from the redis writer's thread)."""
+        self._submit_urgent(("rebuild",))
 
     def backlog(self) -> int:
         return self._queue.qsize()
@@ -256,6 +274,19 @@ class Ingest:
         events = self.updater.tick()
         self._after(list(self.updater.drones), events, ("ground", "monitor", None))
 
+    def _on_rebuild(self) -> None:
+        """Every drone's record and latest telemetry, as the updater holds them, back into Redis
+        (and into the fleet set); then ``LiveStateRebuilt``, for readers of Redis to read again."""
+        for drone_id, drone in self.updater.drones.items():
+            telemetry = None
+            if drone.telemetry is not None:
+                telemetry = (dumps(drone.telemetry), drone.last_message_ms or codec.now_ms())
+            self._redis.put_state(drone_id, dumps(drone.to_record()), telemetry)
+            self._written[drone_id] = drone.revision
+        event = LiveStateRebuilt(codec.now_ms(), len(self.updater.drones))
+        self._redis.put_publish(keys.EVENTS, dumps(event_to_dict(event)))
+        log.warning("wrote the live state of %d drone(s) to Redis again", event.drones)
+
     def _on_command(self, payload: Any) -> None:
         message = payload.get("message") if isinstance(payload, dict) else None
         name = _command_name(message)
@@ -277,6 +308,19 @@ class Ingest:
 
     def _send(self, message: dict[str, Any], source: CommandSource) -> None:
         drone_id = message["droneId"]
+        origin = (str(source.kind), source.name, source.mission_id)
+        stale = freshness.staleness(
+            message,
+            codec.now_ms(),
+            ttl_ms=self.updater.settings.command_ttl_ms,
+            tolerance_ms=GROUND_CLOCK_TOLERANCE_MS,
+        )
+        if stale is not None:
+            self._drop("command", stale.reason, f"{message.get('cmdId')}: {stale.detail}", drone_id)
+            self._fail_command(message, stale.reason, stale.detail)
+            events = self.updater.refuse_command(message, source, stale.reason, stale.detail)
+            self._after((), events, origin)
+            return
         try:
             events = self.updater.record_command(message, source)
         except FleetDomainError as exc:
@@ -285,9 +329,9 @@ class Ingest:
             return
         self._publish_command(codec.encode(message))
         self._counters.incr("sent.command")
-        self._after((drone_id,), events, (str(source.kind), source.name, source.mission_id))
+        self._after((drone_id,), events, origin)
 
-    def _fail_command(self, message: Any, reason: str) -> None:
+    def _fail_command(self, message: Any, reason: str, detail: str | None = None) -> None:
         """Tell a waiter on the command that the bridge did not send it."""
         name = _command_name(message)
         if name is None:
@@ -303,6 +347,8 @@ class Ingest:
             "terminal": True,
             "notSent": True,
         }
+        if detail is not None:
+            status["detail"] = detail
         self._command_status(drone_id, cmd_id, dumps(status), terminal=True)
 
     def _command_status(self, drone_id: str, cmd_id: str, status: str, *, terminal: bool) -> None:
@@ -382,7 +428,8 @@ class Ingest:
     def _dispatch(self, event: Event, origin: Origin, status: dict[str, Any] | None) -> None:
         self._redis.put_publish(keys.EVENTS, dumps(event_to_dict(event)))
         if isinstance(event, LogLine):
-            self._db.put_log(self._log_row(event, origin))
+            # A line with a sender (a command, a forget) is what that sender reads back next.
+            self._db.put_log(self._log_row(event, origin), at_once=event.source is not None)
         elif isinstance(event, CommandUpdate):
             if event.cmd_id is not None:
                 body = dict(status) if status is not None else {"droneId": event.drone_id}

@@ -125,9 +125,9 @@ def log_texts(lines: list[str], drone_id: str) -> list[str]:
     return [line.split(marker, 1)[1] for line in lines if marker in line]
 
 
-def create_user(database_url: str, redis_url: str, name: str, role: str) -> str:
+def create_user(database_url: str, redis_url: str, name: str, role: str, password: str | None = None) -> str:
     """Create a user with ``role`` by ``manage.py create_operator``, as an administrator would, and
-    return its API token."""
+    return its API token; ``password`` is generated unless given (to log in through a page)."""
     done = subprocess.run(
         [
             sys.executable,
@@ -137,7 +137,7 @@ def create_user(database_url: str, redis_url: str, name: str, role: str) -> str:
             "--role",
             role,
             "--token",
-            f"--password={secrets.token_urlsafe(12)}",  # "=": a generated one may start with "-"
+            f"--password={password or secrets.token_urlsafe(12)}",  # "=": a generated one may start with "-"
         ],
         cwd=ROOT,
         env={**os.environ, "DATABASE_URL": database_url, "REDIS_URL": redis_url},
@@ -152,10 +152,11 @@ def create_user(database_url: str, redis_url: str, name: str, role: str) -> str:
 
 
 class WebServer(ManagedProcess):
-    """``python -m daphne webapp.asgi:application`` on a free port."""
+    """``python -m daphne webapp.asgi:application`` on a free port, or on ``port`` (a restart)."""
 
-    def __init__(self, env: dict[str, str]):
-        self.port = free_port("tcp")
+    def __init__(self, env: dict[str, str], port: int | None = None):
+        self.env = env
+        self.port = free_port("tcp") if port is None else port
         self.base_url = f"http://127.0.0.1:{self.port}"
         argv = [sys.executable, "-m", "daphne", "-b", "127.0.0.1", "-p", str(self.port)]
         argv += ["--access-log", os.devnull]  # one line per poll would bury the errors
@@ -168,6 +169,15 @@ class WebServer(ManagedProcess):
         with contextlib.suppress(OSError):
             return Api(self.base_url).request("GET", "/api/drones", timeout_s=2).status == 401
         return False
+
+
+def web_with_user(redis_url: str, tmp: Path, name: str, role: str, **env: str) -> tuple[WebServer, str]:
+    """A web server alone on a fresh migrated SQLite file, with one user of ``role``: it and the
+    user's API token."""
+    database_url = f"sqlite:///{tmp / 'web.sqlite3'}"
+    migrate(database_url)
+    token = create_user(database_url, redis_url, name, role)
+    return WebServer({"REDIS_URL": redis_url, "DATABASE_URL": database_url, **env}), token
 
 
 class GroundStation:
@@ -192,9 +202,19 @@ class GroundStation:
         assert self.web is not None
         return Api(self.web.base_url, token)
 
-    def user(self, name: str, role: str) -> str:
+    def user(self, name: str, role: str, password: str | None = None) -> str:
         """Create a user with ``role`` by ``manage.py create_operator`` and return its API token."""
-        return create_user(self.database_url, self.redis_url, name, role)
+        return create_user(self.database_url, self.redis_url, name, role, password)
+
+    def stop_web(self) -> None:
+        """Stop the web server (every websocket drops); :meth:`start_web` brings it back."""
+        assert self.web is not None
+        self.web.stop()
+
+    def start_web(self) -> None:
+        """The web server again, on the port it had."""
+        assert self.web is not None
+        self.web = WebServer(self.web.env, self.web.port)
 
     def ws_url(self, token: str) -> str:
         assert self.web is not None

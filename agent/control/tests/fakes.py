@@ -24,7 +24,7 @@ from agent.mavlink.driver import (
     TextListener,
 )
 from agent.mavlink.vehicle import GlobalPosition, VehicleState
-from agent.protocol import validate
+from agent.protocol import now_ms, validate
 
 HOME = GlobalPosition(40.633490, -8.660815, 8.2)
 
@@ -118,8 +118,8 @@ class FakeFlightController(FlightController):
         self._do("hold")
         self.set(flight_mode="hold", manual=False)
 
-    def set_heading(self, heading_deg: float) -> None:
-        self._do("set_heading", heading_deg)
+    def set_heading(self, heading_deg: float, clockwise: bool | None = None) -> None:
+        self._do("set_heading", heading_deg, clockwise)
 
     def start_offboard(self, setpoint: Setpoint | None = None) -> None:
         self._do("start_offboard", setpoint)
@@ -166,7 +166,7 @@ class Rig:
                 if "offboard" in cmd or "_ned" in cmd or "attitude" in cmd or "body" in cmd
                 else "action"
             )
-        message = {"droneId": drone, "timestamp": 1, "mode": mode, "cmd": cmd, **params}
+        message = {"droneId": drone, "timestamp": now_ms(), "mode": mode, "cmd": cmd, **params}
         self.core.handle_raw_command(json.dumps(message))
 
     def tick(self, seconds: float = 0.05) -> None:
@@ -192,8 +192,9 @@ class Rig:
         """The latest status, taken or not."""
         return (self.history + self.published)[-1]
 
-    def flying(self, relative_alt_m: float = 3.0) -> None:
-        """Armed and hovering at ``relative_alt_m`` after a finished takeoff."""
+    def flying(self, relative_alt_m: float = 3.0, heading_deg: float = 0.0) -> None:
+        """Armed and hovering at ``relative_alt_m``, facing ``heading_deg``, after a finished takeoff."""
+        self.fc.set(heading_deg=heading_deg)
         self.send("arm")
         self.send("takeoff", alt=relative_alt_m)
         self.fc.climb(relative_alt_m)
