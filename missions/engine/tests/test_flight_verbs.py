@@ -214,14 +214,14 @@ def test_a_command_the_drone_refuses_fails_the_mission_with_its_reason_and_line(
     assert distance_m(0, 0, 0, 0) == 0
 
 
-def test_position_and_velocity_setpoints_in_the_local_frame(fleet: FlyingFleet) -> None:
+def test_position_setpoints_from_home_and_velocity_setpoints(fleet: FlyingFleet) -> None:
     outcome, rec = run(
         """
         d = assign("drone01")
         arm(d)
         takeoff(d, 3 * m)
         position_ned(d, north=8 * m, east=0 * m, down=-5 * m)
-        log("at", d.position.relative_alt.m)
+        log("at", distance(d.home, d).m, bearing(d.home, d).deg, d.position.relative_alt.m)
         before = d.position
         velocity_ned(d, east=2 * m / s)
         sleep(1.5)
@@ -233,7 +233,7 @@ def test_position_and_velocity_setpoints_in_the_local_frame(fleet: FlyingFleet) 
     )
     assert (outcome.status, outcome.cause) == SUCCESS, (outcome, rec.texts())
     at, drifted = (numbers(t) for t in rec.texts("main"))
-    # Where north 8 m lands depends on the autopilot's local origin, which the mission does not
-    # see (the simulator keeps its boot position, the home moves at each arming): the height does.
-    assert at[0] == pytest.approx(5, abs=1.0)
+    assert at[0] == pytest.approx(8, abs=1.0), at  # metres from home, wherever the drone took off
+    assert at[1] < 10 or at[1] > 350, at
+    assert at[2] == pytest.approx(5, abs=1.0), at
     assert drifted[0] == pytest.approx(90, abs=25)
