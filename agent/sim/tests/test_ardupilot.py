@@ -186,14 +186,16 @@ def test_local_velocity_setpoints_stop_three_seconds_after_the_last(make_sim):
     assert 3.0 <= st["sim_time_s"] - sent_at < 5.5
 
 
-def test_it_disarms_about_ten_seconds_after_arming_on_the_ground(make_sim):
-    _, c = make_sim("ardupilot", "tcp")
-    c.heartbeat()
-    c.wait_ready()
-    t0 = c.state()["sim_time_s"]
-    assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
-    st = c.until(lambda s: not s["armed"], 5)
-    assert 9.5 < st["sim_time_s"] - t0 < 11
+def test_it_disarms_about_ten_seconds_after_arming_on_the_ground(stepped):
+    # Stepped in sim time: with the simulator running freely, a loaded machine delays the arm's
+    # ACK by whole sim seconds and the measured delay with it.
+    s = stepped("ardupilot")
+    s.run(3.5)  # past the boot readiness delay
+    assert s.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_ACCEPTED
+    armed_at = s.now
+    assert s.v.armed
+    assert s.run(15, lambda: not s.v.armed)
+    assert 9.5 < s.now - armed_at < 11
 
 
 def test_arming_in_rtl_fails_as_mode_not_armable(make_sim):
