@@ -8,6 +8,7 @@ per thread or process (redis-py connection pools are thread-safe, pub/sub object
 from __future__ import annotations
 
 import json
+import logging
 import os
 import time
 import uuid
@@ -22,7 +23,13 @@ from fleet.domain import errors
 from fleet.domain.admission import check_command
 from fleet.domain.drone import Drone
 from fleet.domain.events import CommandSource
+from fleet.domain.mission_end import EndRequest, MalformedEndRequest
 from fleet.domain.settings import FleetSettings
+
+log = logging.getLogger("fleet.client")
+
+#: Entries one read of a mission's end stream returns at most (the next read goes on after them).
+END_REQUESTS_PER_READ = 100
 
 
 @dataclass
@@ -208,6 +215,37 @@ class FleetClient:
     def release_mission(self, drone_id: str, mission_id: str, timeout_s: float = 5.0) -> None:
         """The mission gives the drone back (raises ``DroneNotInMission``)."""
         self._request("release", drone_id, {"missionId": mission_id}, timeout_s)
+
+    def read_end_requests(
+        self, mission_id: str, after: str = "0", timeout_s: float = 1.0
+    ) -> tuple[list[EndRequest], str]:
+        """The fleet's requests to end the mission written after the stream id ``after`` (``"0"``:
+        from the start of the mission's stream, so that a request written before anyone read is
+        still found), waiting up to ``timeout_s`` for one; returns them, oldest first, and the id
+        to read after next time. An entry that is not an end request is skipped, counted in
+        ``keys.MISSION_COUNTERS`` (``end_requests.malformed``) and logged. Raises
+        ``redis.RedisError`` when Redis cannot be reached."""
+        key = keys.mission_end(mission_id)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            # Blocks of at most a second (the socket timeout, as in _pop); never 0 (for ever).
+            left_ms = int(min(deadline - time.monotonic(), 1.0) * 1000)
+            block = left_ms if left_ms >= 1 else None
+            answer = self.redis.xread({key: after}, count=END_REQUESTS_PER_READ, block=block)
+            if answer or block is None:
+                break
+        entries = answer[0][1] if answer else []
+        requests = []
+        for entry_id, fields in entries:
+            try:
+                request = EndRequest.from_fields(fields)
+                if request.mission_id != mission_id:
+                    raise MalformedEndRequest(f"it names mission {request.mission_id!r}")
+                requests.append(request)
+            except MalformedEndRequest as exc:
+                self.redis.hincrby(keys.MISSION_COUNTERS, "end_requests.malformed", 1)
+                log.error("mission %s: skipped end request %s of %s: %s", mission_id, entry_id, key, exc)
+        return requests, entries[-1][0] if entries else after
 
     # -- the fleet -----------------------------------------------------------------------------
 

@@ -17,7 +17,8 @@ from fleet import retention
 from fleet.domain.settings import FleetSettings, SettingsError
 from webapp.env import env_int, env_str
 
-DEFAULT_MISSION_END_HOOK = "fleet.bridge.hooks.log_mission_end"
+#: No hook: every request to end a mission goes to the mission's end stream in any case.
+DEFAULT_MISSION_END_HOOK = ""
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,8 @@ class BridgeConfig:
     fleet: FleetSettings
     redis_url: str
     #: Dotted path of ``hook(event: MissionEndRequested) -> None``, called for every request to end
-    #: a mission (the mission side of a later issue plugs in here); runs on its own thread.
+    #: a mission besides writing it to the mission's end stream (``keys.mission_end``), on a
+    #: thread of its own; empty for none.
     mission_end_hook: str = DEFAULT_MISSION_END_HOOK
     #: Minimum ms between two history rows of one drone (0 keeps every message). At 1,000 drones
     #: at 5 Hz every message would be 430 million rows a day; one a second is enough to replay.

@@ -1,7 +1,8 @@
-"""The mission side's hook: what the bridge calls when the status updater asks a mission to end.
+"""An optional hook the bridge calls when the status updater asks a mission to end.
 
-The mission framework (a later issue) names its own function with ``FLEETDECK_MISSION_END_HOOK``;
-until then the default only logs. Every request is also published on ``fd:events``.
+Missions learn of these requests from their end stream (``keys.mission_end``, written by the
+ingest thread whatever the hook); ``FLEETDECK_MISSION_END_HOOK`` names a function to call as well
+(a notification to an operator's system, a test's probe). Every request is also on ``fd:events``.
 """
 
 from __future__ import annotations
@@ -17,17 +18,6 @@ from fleet.domain.events import MissionEndRequested
 log = logging.getLogger("fleet.bridge.hooks")
 
 MissionEndHook = Callable[[MissionEndRequested], None]
-
-
-def log_mission_end(event: MissionEndRequested) -> None:
-    """Default hook: nothing ends missions yet, so say what should have happened."""
-    log.warning(
-        "%s - mission %s should end (%s): %s; no mission-end hook is configured",
-        event.drone_id,
-        event.mission_id,
-        event.cause,
-        event.detail,
-    )
 
 
 def load_hook(path: str) -> MissionEndHook:

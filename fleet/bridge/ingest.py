@@ -4,7 +4,7 @@ ROS 2 callbacks, the command pump and the monitor only queue work here; this thr
 message, applies it, and turns what changed into writes: the drone's telemetry and record to Redis,
 every event to ``fd:events`` (and command statuses to ``fd:cmd:<droneId>:<cmdId>``, and to the command's
 reply list when its sender waits), log lines and telemetry history to the database, mission-end
-requests to the mission side's hook.
+requests (and the sensors a mission's drone lost) to the mission's end stream and the configured hook.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.db_writer import DbWriter, ms_to_datetime
 from fleet.bridge.hooks import HookRunner
 from fleet.bridge.redis_writer import RedisWriter
+from fleet.domain import mission_end
 from fleet.domain.errors import CommandNotAdmitted, FleetDomainError, MessageRejected
 from fleet.domain.events import (
     GROUND_SOURCE,
@@ -36,6 +37,7 @@ from fleet.domain.events import (
     LiveStateRebuilt,
     LogLine,
     MissionEndRequested,
+    SensorLost,
     SourceKind,
     event_to_dict,
 )
@@ -90,7 +92,7 @@ class Ingest:
         updater: StatusUpdater,
         redis_writer: RedisWriter,
         db_writer: DbWriter,
-        hooks: HookRunner,
+        hooks: HookRunner | None,
         counters: Counters,
         *,
         publish_command: Callable[[str], None],
@@ -435,8 +437,8 @@ class Ingest:
                 body = dict(status) if status is not None else {"droneId": event.drone_id}
                 body["terminal"] = event.terminal
                 self._command_status(event.drone_id, event.cmd_id, dumps(body), terminal=event.terminal)
-        elif isinstance(event, MissionEndRequested):
-            self._hooks.submit(event)
+        elif isinstance(event, MissionEndRequested | SensorLost):
+            self._request_mission_end(event)
         elif isinstance(event, CriticalBatteryReturn):
             message = {
                 "droneId": event.drone_id,
@@ -446,6 +448,18 @@ class Ingest:
                 "cmd": "return",
             }
             self._send(message, GROUND_SOURCE)
+
+    def _request_mission_end(self, event: MissionEndRequested | SensorLost) -> None:
+        """Onto the mission's end stream, where the mission reads it whenever it looks (a pub/sub
+        message would be lost to a mission not subscribed at that moment); then the hook."""
+        request = mission_end.from_event(event)
+        if request is None:
+            return
+        key = keys.mission_end(request.mission_id)
+        self._redis.put_append(key, request.to_fields(), keys.MISSION_END_MAXLEN, keys.MISSION_END_TTL_S)
+        self._counters.incr("mission_end.requested")
+        if self._hooks is not None and isinstance(event, MissionEndRequested):
+            self._hooks.submit(event)
 
     def _log_row(self, event: LogLine, origin: Origin) -> dict[str, Any]:
         drone = self.updater.drones.get(event.drone_id)

@@ -15,6 +15,15 @@ ALIVE = f"{PREFIX}bridge:alive"
 #: A key without expiry, set by the bridge at start: found missing later, Redis has lost the live
 #: state (restarted empty, flushed) and the bridge writes it all again (fleet/bridge/redis_writer.py).
 EPOCH = f"{PREFIX}bridge:epoch"
+#: The lock every mission's assignment holds (missions/engine/assignment.py).
+MISSION_ASSIGN_LOCK = f"{PREFIX}missions:assign-lock"
+#: Counters of the mission side (a hash, like the bridge's): ``end_requests.malformed``.
+MISSION_COUNTERS = f"{PREFIX}missions:counters"
+#: Entries a mission's end stream keeps at most (a mission gets one per drone assignment and one
+#: per lost sensor: far fewer), and how long it lives after its last entry (longer than any
+#: mission may run, ``FLEETDECK_MISSION_WALL_S`` being 6 h by default).
+MISSION_END_MAXLEN = 1000
+MISSION_END_TTL_S = 7 * 24 * 3600
 
 
 def record(drone_id: str) -> str:
@@ -41,6 +50,12 @@ def cmd_channel(drone_id: str, cmd_id: str) -> str:
 def cmd_reply(drone_id: str, cmd_id: str) -> str:
     """The list where the bridge RPUSHes a command's statuses when its sender asked to wait."""
     return f"{PREFIX}cmdreply:{drone_id}:{cmd_id}"
+
+
+def mission_end(mission_id: str) -> str:
+    """The stream of one mission's end requests (fleet/domain/mission_end.py), which the bridge
+    appends to and the mission reads from its start: nothing is missed by a late reader."""
+    return f"{PREFIX}missions:{mission_id}:end"
 
 
 def reply(request_id: str) -> str:

@@ -55,8 +55,9 @@ def _stamped(raw: str, received_ms: int) -> str:
 
 
 def _queue_others(pipe: redis.client.Pipeline, others: list[tuple[Any, ...]]) -> int | None:
-    """Counters, the alive key and replies into ``pipe``; returns the index of the command that
-    sets ``keys.EPOCH`` only when it is missing (which it never is unless Redis lost everything)."""
+    """Counters, the alive key, replies and stream entries into ``pipe``; returns the index of
+    the command that sets ``keys.EPOCH`` only when it is missing (which it never is unless Redis
+    lost everything)."""
     epoch_at = None
     for op in others:
         if op[0] == "hincr":
@@ -69,6 +70,9 @@ def _queue_others(pipe: redis.client.Pipeline, others: list[tuple[Any, ...]]) ->
         elif op[0] == "reply":
             pipe.rpush(op[1], op[2])  # in order, for a BLPOP
             pipe.expire(op[1], 60)
+        elif op[0] == "append":
+            pipe.xadd(op[1], op[2], maxlen=op[3], approximate=False)
+            pipe.expire(op[1], op[4])
     return epoch_at
 
 
@@ -131,6 +135,11 @@ class RedisWriter:
 
     def put_reply(self, key: str, payload: str) -> None:
         self._queue.put(("reply", key, payload))
+
+    def put_append(self, key: str, fields: dict[str, str], maxlen: int, ttl_s: int) -> None:
+        """Append an entry to a stream, kept to its last ``maxlen`` entries, expiring ``ttl_s``
+        after this write: a record for readers that were not listening when it was written."""
+        self._queue.put(("append", key, fields, maxlen, ttl_s))
 
     def backlog(self) -> int:
         return self._queue.qsize()

@@ -87,13 +87,13 @@ class Bridge:
             records = load_records(writer_conn)
         except redis.RedisError as exc:
             raise BridgeStartError(f"cannot reach Redis at {cfg.redis_url}: {exc}") from None
-        hook = load_hook(cfg.mission_end_hook)
+        hook = load_hook(cfg.mission_end_hook) if cfg.mission_end_hook else None
         before = set(threading.enumerate())
         self._watch.install()
 
         self.redis_writer = RedisWriter(writer_conn, self.counters, on_state_lost=self._redis_lost_state)
         self.db_writer = DbWriter(self.counters, cfg.db_flush_ms, cfg.retention_days, cfg.purge_period_s)
-        self.hooks = HookRunner(hook)
+        self.hooks = HookRunner(hook) if hook is not None else None
         self.updater = StatusUpdater(fleet)
         self.ingest = Ingest(
             self.updater,
@@ -107,7 +107,8 @@ class Bridge:
         )
         self.ingest.restore(records)
         for part in (self.redis_writer, self.db_writer, self.hooks, self.ingest):
-            part.start()
+            if part is not None:
+                part.start()
 
         self._context = rclpy.Context()
         init_ros(self._context)
@@ -195,7 +196,8 @@ class Bridge:
         self._spin_thread.join(5)
         shut_down(self._executor, self.node, self._context)
         self.ingest.stop()
-        self.hooks.stop()
+        if self.hooks is not None:
+            self.hooks.stop()
         self.monitor.flush_counters()
         self.redis_writer.stop()
         self.db_writer.stop()

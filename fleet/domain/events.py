@@ -49,8 +49,9 @@ GROUND_SOURCE = CommandSource(SourceKind.GROUND, "status updater")
 
 
 class MissionEndCause(StrEnum):
-    """Why the updater asks for a mission to end; values are seed Table 5.3 causes, except
-    ``link_loss`` (the agent returned or landed on its own after the ground fell silent)."""
+    """Why the ground asks for a mission to end; the values are mission causes of the same names
+    (``missions/engine/causes.py``). ``sensor`` is a :class:`SensorLost` of a mission's drone: the
+    mission side ends the mission only if it relies on that drone's sensors."""
 
     DRONE_ERROR = "drone_error"
     MANUAL = "manual"
@@ -58,6 +59,7 @@ class MissionEndCause(StrEnum):
     CMD_EXEC = "cmd_exec"
     RETURN = "return"
     LINK_LOSS = "link_loss"
+    SENSOR = "sensor"
 
 
 @dataclass(frozen=True, slots=True)

@@ -174,6 +174,27 @@ def test_it_attaches_a_sensor_and_removes_it_after_its_timeout(
         events.close()
 
 
+def test_a_sensor_lost_by_a_mission_drone_goes_to_the_missions_end_stream(
+    drone_node: DroneNode, client: FleetClient, rdb: redis.Redis
+) -> None:
+    drone_node.publish("telem", messages.telemetry("sens02"))
+    wait_record(rdb, "sens02", lambda r: r["state"] == "ready", "ready")
+    client.assign_mission("sens02", "m-sens")
+    drone_node.publish("sensors", messages.sensor("sens02", "temperature", 21.5))
+    wait_record(rdb, "sens02", lambda r: len(r["sensors"]) == 1, "a temperature sensor")
+
+    def lost() -> list[Any]:
+        drone_node.publish("telem", messages.telemetry("sens02"))  # the drone speaks; the sensor does not
+        return client.read_end_requests("m-sens", timeout_s=0.3)[0]
+
+    requests = wait_for(lost, 10, "the sensor lost on the mission's stream")
+    assert [(r.drone_id, r.cause, r.detail, r.sensor_type) for r in requests] == [
+        ("sens02", "sensor", "temperature sensor lost", "temperature")
+    ]
+    assert 0 < rdb.ttl(keys.mission_end("m-sens")) <= keys.MISSION_END_TTL_S
+    client.release_mission("sens02", "m-sens")
+
+
 def test_the_command_pump_publishes_what_the_client_sent(
     drone_node: DroneNode, client: FleetClient, bridge_db: Path, rdb: redis.Redis
 ) -> None:
@@ -361,6 +382,9 @@ def test_a_mission_drone_in_error_fires_the_mission_end_hook(
     assert (ended["mission_id"], ended["cause"]) == ("m-42", "drone_error")
     calls = wait_for(lambda: rdb.lrange(hooks.CALLS_KEY, 0, -1), 10, "the hook to be called")
     assert [json.loads(c)["mission_id"] for c in calls] == ["m-42"]
+    requests, last = client.read_end_requests("m-42", timeout_s=5)  # on the mission's stream too
+    assert [(r.drone_id, r.cause, r.detail) for r in requests] == [("mis01", "drone_error", ended["detail"])]
+    assert client.read_end_requests("m-42", last, timeout_s=0) == ([], last)
     client.release_mission("mis01", "m-42")
     assert record(rdb, "mis01")["mission"] is None
 

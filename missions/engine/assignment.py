@@ -30,6 +30,7 @@ from redis.exceptions import LockError, RedisError
 
 from agent.geo import haversine_m
 from agent.protocol.schemas import DRONE_ID_PATTERN, FIX_TYPES
+from fleet.bridge import keys
 from fleet.client import BridgeTimeout, DroneView, FleetClient
 from fleet.domain import errors as fleet_errors
 from fleet.domain.descriptions import ALERT_TEXT
@@ -46,7 +47,7 @@ _PRIORITY = {"id": 0, "sensors": 1, "near": 2, "any": 3}
 MAX_REASONS = 8
 #: The lock every mission's assignment holds (in the fleet client's Redis), its expiry should
 #: a worker die holding it, and how long a mission waits for its turn.
-ASSIGN_LOCK = "fd:missions:assign-lock"
+ASSIGN_LOCK = keys.MISSION_ASSIGN_LOCK
 LOCK_TTL_S = 30.0
 LOCK_WAIT_S = 30.0
 
