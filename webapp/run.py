@@ -168,11 +168,23 @@ def ground_children(host: str, port: int) -> list[Child]:
             "web", [python, "-m", "daphne", "-b", host, "-p", str(port), "webapp.asgi:application"], STAGE_WEB
         ),
         Child("bridge", [python, "manage.py", "fleet_bridge"], STAGE_BRIDGE),
-        Child(
-            "worker",
-            [python, "-m", "celery", "-A", "webapp", "worker", "--concurrency", "2", "--loglevel", "INFO"],
-            STAGE_WORKER,
-        ),
+        Child("worker", worker_argv(python), STAGE_WORKER),
+    ]
+
+
+#: Missions one worker process runs at once (threads: a mission mostly waits on its drones).
+DEFAULT_MISSION_SLOTS = 64
+
+
+def worker_argv(python: str) -> list[str]:
+    """The Celery worker: missions on threads, both queues, and beat (the one beat of this
+    deployment: a second worker on another host runs without ``-B``, docs/missions.md)."""
+    from fleet.domain.env import env_int
+
+    slots = str(env_int("FLEETDECK_MISSION_SLOTS", DEFAULT_MISSION_SLOTS, minimum=1))
+    return [
+        *[python, "-m", "celery", "-A", "webapp", "worker", "-B", "--pool", "threads"],
+        *["--concurrency", slots, "-Q", "missions,housekeeping", "--loglevel", "INFO"],
     ]
 
 

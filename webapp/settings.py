@@ -41,6 +41,7 @@ INSTALLED_APPS = [
     "drf_spectacular",
     "channels",
     "fleet",
+    "missions",
     "accounts",
     "axes",  # login lockout: see the security block below
 ]
@@ -207,6 +208,22 @@ CELERY_RESULT_BACKEND = env_str("CELERY_RESULT_BACKEND", REDIS_URL)
 CELERY_TASK_ACKS_LATE = True
 CELERY_WORKER_PREFETCH_MULTIPLIER = 1
 CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
+# The beat schedule (webapp/celery.py) keeps its state in var/, not in the worker's directory.
+CELERY_BEAT_SCHEDULE_FILENAME = str(VAR_DIR / "celerybeat-schedule")
+
+# Missions (missions/, docs/missions.md). A running mission's worker refreshes its heartbeat every
+# second; a mission whose heartbeat is older than FLEETDECK_MISSION_HEARTBEAT_TTL_S is ended
+# failed/unexpected by the reaper, which beat runs every FLEETDECK_MISSION_REAP_PERIOD_S. A mission
+# handed to the broker that no worker has claimed after FLEETDECK_MISSION_REQUEUE_S is handed again
+# (a message lost with a worker or a flushed broker; a second delivery does nothing).
+FLEETDECK_MISSION_HEARTBEAT_TTL_S = env_float("FLEETDECK_MISSION_HEARTBEAT_TTL_S", 6.0, minimum=2.0)
+FLEETDECK_MISSION_REAP_PERIOD_S = env_float("FLEETDECK_MISSION_REAP_PERIOD_S", 2.0, minimum=0.2)
+FLEETDECK_MISSION_DISPATCH_PERIOD_S = env_float("FLEETDECK_MISSION_DISPATCH_PERIOD_S", 1.0, minimum=0.2)
+FLEETDECK_MISSION_REQUEUE_S = env_float("FLEETDECK_MISSION_REQUEUE_S", 60.0, minimum=5.0)
+#: Largest mission source accepted at upload (bytes of UTF-8).
+FLEETDECK_MISSION_MAX_SOURCE_BYTES = env_int("FLEETDECK_MISSION_MAX_SOURCE_BYTES", 262_144, minimum=1024)
+#: How long ``DELETE /api/missions/{id}`` waits for a running mission to end before answering 202.
+FLEETDECK_MISSION_CANCEL_WAIT_S = env_float("FLEETDECK_MISSION_CANCEL_WAIT_S", 3.0, minimum=0.0)
 
 
 def _throttle_rate(name: str, default: str) -> str:

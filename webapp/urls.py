@@ -1,5 +1,5 @@
 """Top-level URLs: the browser pages (the fleet page at /, login, logout, local map tiles), the
-health check, admin, the drones API (browsable, with DRF's login page) and the OpenAPI schema
+health check, admin, the drones and missions APIs (browsable, with DRF's login page) and the OpenAPI schema
 with its docs page."""
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ urlpatterns = [
     path("api-auth/", include("rest_framework.urls")),
     path("admin/", admin.site.urls),
     path("api/", include("fleet.api.urls")),
+    path("api/", include("missions.api.urls")),
     path("api/schema", SpectacularAPIView.as_view(), name="api-schema"),
     path("api/docs", SpectacularSwaggerView.as_view(url_name="api-schema"), name="api-docs"),
 ]

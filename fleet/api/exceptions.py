@@ -5,6 +5,8 @@ Every error body has the same shape, ``{"code": ..., "detail": ...}`` plus the e
 - :class:`~agent.protocol.ProtocolError` (a malformed or unknown command) → 400 with ``errors``,
   the field-level messages of the shared schemas (``{"lat": ["91 is greater than the maximum of 90"]}``);
 - a DRF ``ValidationError`` (bad query parameter) → 400 with ``errors`` in the same form;
+- a :class:`~missions.errors.MissionError` → its ``http_status`` with its ``to_dict()`` (a bad
+  launch request's ``errors``, a source's ``problems`` with line and column);
 - :class:`~fleet.domain.errors.DroneNotFound` → 404, every other
   :class:`~fleet.domain.errors.DroneConflict` → 409, with the domain error's ``to_dict()`` (its
   ``code`` says why: ``drone_manual_mode``, ``drone_assigned_to_mission`` ...);
@@ -51,6 +53,7 @@ from agent.protocol.schemas import DRONE_ID_CHARS
 from fleet.api.renderers import PlainTextRenderer
 from fleet.client import BridgeNotRunning, BridgeTimeout
 from fleet.domain.errors import DroneConflict, DroneNotFound
+from missions.errors import MissionError
 
 
 class BridgeUnavailable(APIException):
@@ -125,6 +128,8 @@ def handle_exception(exc: Exception, context: dict[str, Any]) -> Response | None
     if isinstance(exc, ProtocolError):
         body = {"code": "invalid_command", "detail": str(exc), "errors": exc.errors}
         return Response(body, status=status.HTTP_400_BAD_REQUEST)
+    if isinstance(exc, MissionError):
+        return Response(exc.to_dict(), status=exc.http_status)
     if isinstance(exc, DroneNotFound):
         return Response(exc.to_dict(), status=status.HTTP_404_NOT_FOUND)
     if isinstance(exc, DroneConflict):

@@ -1,0 +1,50 @@
+"""What a Celery worker does for missions when it starts: spare sandboxes started ahead of the first
+mission (``warm_up``) in each process that runs missions, and one reaping of missions left
+``running`` by a worker that is gone (after a reboot of everything, all of them)."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from typing import Any
+
+from celery.concurrency.prefork import TaskPool as PreforkPool
+from celery.signals import worker_process_init, worker_ready
+
+log = logging.getLogger("missions.worker")
+
+
+def _warm_up() -> None:
+    from missions.engine.api import warm_up
+
+    warm_up()
+
+
+@worker_process_init.connect
+def _on_pool_process(**_: Any) -> None:
+    """A prefork or solo pool's process: it runs the missions."""
+    _warm_up()
+
+
+@worker_ready.connect
+def _on_ready(sender: Any = None, **_: Any) -> None:
+    """The worker's main process: it runs the missions unless its pool is of processes."""
+    if not isinstance(getattr(sender, "pool", None), PreforkPool):
+        _warm_up()
+    threading.Thread(target=_reap_once, name="missions-reap-at-start", daemon=True).start()
+
+
+def _reap_once() -> None:
+    from django.db import connection
+
+    from fleet.api.deps import get_fleet_client
+    from missions.reaper import reap
+
+    try:
+        ended = reap(get_fleet_client())
+        if ended:
+            log.warning("at start: ended %d missions whose worker had stopped: %s", len(ended), ended)
+    except Exception:
+        log.exception("at start: reaping missions failed (beat tries again)")
+    finally:
+        connection.close()
