@@ -13,12 +13,10 @@ from django.db.models import Q
 from django.utils import timezone
 
 from missions.engine.causes import MissionStatus
+from missions.keys import MISSIONS_QUEUE
 from missions.models import Mission
 
 log = logging.getLogger("missions.dispatch")
-
-#: The queue of the mission task; the periodic tasks have their own (webapp/celery.py).
-MISSIONS_QUEUE = "missions"
 
 
 def enqueue_on_commit(mission_id: str) -> None:

@@ -16,3 +16,8 @@ def control(mission_id: str) -> str:
 def alive(mission_id: str) -> str:
     """The running mission's heartbeat: its worker refreshes it; gone, the reaper ends the mission."""
     return f"{PREFIX}missions:{mission_id}:alive"
+
+
+#: The Celery queue of the mission task (a list in the broker's Redis); the periodic tasks have
+#: their own (``webapp/celery.py``), so that a worker can be given either.
+MISSIONS_QUEUE = "missions"

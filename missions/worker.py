@@ -11,6 +11,8 @@ from typing import Any
 from celery.concurrency.prefork import TaskPool as PreforkPool
 from celery.signals import worker_process_init, worker_ready
 
+from missions.keys import MISSIONS_QUEUE
+
 log = logging.getLogger("missions.worker")
 
 
@@ -28,8 +30,11 @@ def _on_pool_process(**_: Any) -> None:
 
 @worker_ready.connect
 def _on_ready(sender: Any = None, **_: Any) -> None:
-    """The worker's main process: it runs the missions unless its pool is of processes."""
-    if not isinstance(getattr(sender, "pool", None), PreforkPool):
+    """The worker's main process: it runs the missions unless its pool is of processes, or it
+    does not take missions at all (a worker of the housekeeping queue only)."""
+    queues = {queue.name for queue in getattr(getattr(sender, "task_consumer", None), "queues", [])}
+    takes_missions = not queues or MISSIONS_QUEUE in queues
+    if takes_missions and not isinstance(getattr(sender, "pool", None), PreforkPool):
         _warm_up()
     threading.Thread(target=_reap_once, name="missions-reap-at-start", daemon=True).start()
 

@@ -14,13 +14,15 @@ import os
 
 from celery import Celery
 
+from missions.keys import MISSIONS_QUEUE
+
 os.environ.setdefault("DJANGO_SETTINGS_MODULE", "webapp.settings")
 
 HOUSEKEEPING_QUEUE = "housekeeping"
 
 app = Celery("fleetdeck")
 app.config_from_object("django.conf:settings", namespace="CELERY")
-app.conf.task_routes = {"missions.run": {"queue": "missions"}}
+app.conf.task_routes = {"missions.run": {"queue": MISSIONS_QUEUE}}
 app.autodiscover_tasks(["fleet", "missions"])
 
 import missions.worker  # noqa: E402, F401 -- connects the worker's start-up signals

@@ -133,7 +133,9 @@ class MissionSerializer(serializers.ModelSerializer):
             "plugins",
             "activeDrones",
             "usedDrones",
+            "worker",
         ]
+        extra_kwargs = {"worker": {"help_text": "host:pid of the worker that ran it (blank: none yet)."}}
 
     @extend_schema_field(serializers.ChoiceField(choices=CAUSES, allow_null=True))
     def get_cause(self, mission: Mission) -> str | None:

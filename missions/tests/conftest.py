@@ -9,13 +9,13 @@ from collections.abc import Iterator
 import pytest
 import redis
 
-from missions.dispatch import MISSIONS_QUEUE
+from missions.keys import MISSIONS_QUEUE
 from webapp.celery import app as celery_app
 
 pytest_plugins = ["fleet.tests.api_fixtures"]
 
 #: The broker's Redis database in these tests.
-BROKER_DB = 13
+BROKER_DB = 14
 
 
 @pytest.fixture(scope="session")

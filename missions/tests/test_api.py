@@ -294,7 +294,8 @@ def test_a_mission_shows_its_log_trace_drones_and_their_tracks(
     )
     MissionLogLine.objects.create(mission_id=mission_id, at_ms=1000, subroutine="main", text="hello")
     MissionTraceStep.objects.bulk_create(
-        MissionTraceStep(mission_id=mission_id, at_ms=1000 + i, line=1 + i % 3, subroutine="main") for i in range(7)
+        MissionTraceStep(mission_id=mission_id, at_ms=1000 + i, line=1 + i % 3, subroutine="main")
+        for i in range(7)
     )
     at = timezone.now()
     for i in range(3):
