@@ -302,7 +302,8 @@ def test_two_missions_racing_for_the_same_drones_never_share_one(ready: Stack) -
 
 
 def test_twenty_missions_run_at_once(ready: Stack) -> None:
-    source = 'log("start")\nsleep(4 * s)\nlog("end")\n'
+    # Long enough that twenty sandboxes start on a loaded host before the first mission ends.
+    source = 'log("start")\nsleep(15 * s)\nlog("end")\n'
     launched: list[dict[str, Any]] = []
     lock = threading.Lock()
 
@@ -322,7 +323,9 @@ def test_twenty_missions_run_at_once(ready: Stack) -> None:
         _summary(m) for m in ended if m["status"] != "finished"
     ]
     assert all([line["text"] for line in m["logs"]] == ["start", "end"] for m in ended)
-    assert max(m["startedMs"] for m in ended) < min(m["endedMs"] for m in ended), "all running at one moment"
+    last_start, first_end = max(m["startedMs"] for m in ended), min(m["endedMs"] for m in ended)
+    print(f"the twenty started over {(last_start - min(m['startedMs'] for m in ended)) / 1000:.1f} s")
+    assert last_start < first_end, "all running at one moment"
     assert len({m["worker"] for m in ended}) == 2, "both workers took missions"
 
 
