@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import redis
-from django.db import DatabaseError, close_old_connections, connection, transaction
+from django.db import DatabaseError, connection, transaction
 
 from missions import live
 from missions.models import Mission, MissionDrone, MissionEvent, MissionLogLine, MissionTraceStep
@@ -115,8 +115,7 @@ class RecordWriter:
 
     def _write(self, batch: _Batch) -> None:
         for attempt in range(1, ATTEMPTS + 1):
-            try:
-                close_old_connections()
+            try:  # one connection for the thread's life; a failed one is closed and made again
                 with transaction.atomic():
                     events = self._apply(batch)
                 break

@@ -26,3 +26,19 @@ def test_it_deletes_only_samples_older_than_the_retention(monkeypatch: pytest.Mo
     assert sorted(s.data["d"] for s in TelemetrySample.objects.all()) == [1, 29]
     call_command("purge_telemetry", "--days", "2", stdout=StringIO())
     assert [s.data["d"] for s in TelemetrySample.objects.all()] == [1]
+
+
+@pytest.mark.django_db
+def test_beat_runs_the_purge_task_which_keeps_the_retention(monkeypatch: pytest.MonkeyPatch) -> None:
+    from fleet.tasks import purge_telemetry_task
+    from webapp.celery import HOUSEKEEPING_QUEUE, app
+
+    app.finalize()
+    entry = next(e for e in app.conf.beat_schedule.values() if e["task"] == "fleet.purge_telemetry")
+    assert entry["schedule"] == 3600 and entry["options"]["queue"] == HOUSEKEEPING_QUEUE
+    now = timezone.now()
+    for days in (40, 1):
+        TelemetrySample.objects.create(drone_id="d1", timestamp=now - timedelta(days=days), data={"d": days})
+    monkeypatch.setenv("FLEETDECK_TELEMETRY_RETENTION_DAYS", "30")
+    assert purge_telemetry_task() == 1
+    assert [s.data["d"] for s in TelemetrySample.objects.all()] == [1]
