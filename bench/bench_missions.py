@@ -6,8 +6,9 @@ reaper; and in this process a ROS 2 node that publishes the telemetry of N synth
 on the ground, at 2 Hz) and listens on the command topic. Prints:
 
 - launch: ``POST /api/missions`` sent -> the mission's first command (``arm``) arrives on the ROS 2
-  command topic, p50/p99 over ``--runs`` missions launched one after the other (each cancelled
-  once its command arrived). Both ends are this process's clock;
+  command topic, p50/p99 over ``--runs`` missions launched one after the other. Both ends are this
+  process's clock. Each is then cancelled while it waits for the drone's answer: ``DELETE`` sent ->
+  its 200 with the mission ended (p50, max);
 - concurrency: for each level L of ``--levels``, L two-drone missions launched at once (each
   ``assign(ANY, ANY)``, a log line, ``sleep``, a log line; no flight commands, the synthetic drones
   do not fly) with 2L drones, followed on ``/ws/missions``: how many ended ``finished`` and how many
@@ -147,7 +148,7 @@ def wait_ended(api: Api, mission_id: str, timeout_s: float = 120) -> dict[str, A
 
 
 def bench_launch(api: Api, fleet: Fleet, runs: int) -> dict[str, float]:
-    took = []
+    took, cancels = [], []
     for _ in range(runs):
         started = time.monotonic()
         status, mission = api.request("POST", "/api/missions", {"source": "d = assign(ANY)\narm(d)\n"})
@@ -159,13 +160,19 @@ def bench_launch(api: Api, fleet: Fleet, runs: int) -> dict[str, float]:
         if first is None:
             raise RuntimeError(f"no command of mission {mission['id']} within 30 s")
         took.append(first[0] - started)
-        api.request("DELETE", f"/api/missions/{mission['id']}")
+        cancelled = time.monotonic()
+        status, _ = api.request("DELETE", f"/api/missions/{mission['id']}")
+        if status == 200:  # it ended within the DELETE (202: still ending)
+            cancels.append(time.monotonic() - cancelled)
         wait_ended(api, mission["id"])
     return {
         "runs": runs,
         "p50_ms": round(percentile(took, 0.5) * 1000, 1),
         "p99_ms": round(percentile(took, 0.99) * 1000, 1),
         "max_ms": round(max(took) * 1000, 1),
+        "cancel_p50_ms": round(percentile(cancels, 0.5) * 1000, 1),
+        "cancel_max_ms": round(max(cancels) * 1000, 1),
+        "cancel_not_ended_in_time": runs - len(cancels),
     }
 
 

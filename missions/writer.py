@@ -63,6 +63,7 @@ class RecordWriter:
         self._queued = 0
         self._written = 0
         self._hurry = False
+        self._stopping = False
         self.dropped = 0
         self._thread = threading.Thread(target=self._loop, name="mission-records", daemon=True)
         self._thread.start()
@@ -98,20 +99,32 @@ class RecordWriter:
             self._cond.notify_all()
             return self._cond.wait_for(lambda: self._written >= target, timeout_s)
 
+    def stop(self, timeout_s: float = 10.0) -> None:
+        """Write what is queued, then end the thread and close its database connection."""
+        with self._cond:
+            self._stopping = True
+        self.flush(timeout_s)
+        self._thread.join(timeout_s)
+
     # -- the writing thread --------------------------------------------------------------------
     def _loop(self) -> None:
-        while True:
-            with self._cond:
-                if not self._hurry:
-                    self._cond.wait(self._flush_s)
-                self._hurry = False
-                batch, self._batch = self._batch, _Batch()
-                target = self._queued
-            if batch.items:
-                self._write(batch)
-            with self._cond:
-                self._written = target
-                self._cond.notify_all()
+        try:
+            while True:
+                with self._cond:
+                    if not self._hurry:
+                        self._cond.wait(self._flush_s)
+                    self._hurry = False
+                    batch, self._batch = self._batch, _Batch()
+                    target, stopping = self._queued, self._stopping
+                if batch.items:
+                    self._write(batch)
+                with self._cond:
+                    self._written = target
+                    self._cond.notify_all()
+                if stopping:
+                    return
+        finally:
+            connection.close()
 
     def _write(self, batch: _Batch) -> None:
         for attempt in range(1, ATTEMPTS + 1):

@@ -89,6 +89,7 @@ def test_the_writer_batches_a_missions_records_and_publishes_them_after_the_comm
         "detail": "NameError", "line": 7,
     }  # fmt: skip
     assert writer.dropped == 0
+    writer.stop()
 
 
 def test_a_final_status_never_overwrites_one_the_reaper_wrote(live: Any) -> None:
@@ -96,7 +97,7 @@ def test_a_final_status_never_overwrites_one_the_reaper_wrote(live: Any) -> None
     Mission.objects.filter(pk=mission.id).update(status="failed", cause="unexpected")
     writer = RecordWriter(get_fleet_client().redis)
     MissionRecorder(mission.id, writer).status(MissionStatus.FINISHED, at_ms=5, cause=Cause.SUCCESS)
-    assert writer.flush(10)
+    writer.stop()
     mission.refresh_from_db()
     assert (mission.status, mission.cause) == ("failed", "unexpected")
     assert not [e for e in live() if e["kind"] == "status"], "nothing published for a refused update"
