@@ -5,9 +5,10 @@ runs :func:`reap` every ``FLEETDECK_MISSION_REAP_PERIOD_S``, and every worker on
 (after a reboot of everything the heartbeats are gone and every mission left ``running`` is ended).
 A mission whose heartbeat has expired ends ``failed`` / ``unexpected``; then its drones — those the
 fleet still lists as working for it — get its ``on_end`` action and are released, as the engine
-would have done. The worker, should it be alive after all (starved of CPU past the TTL), is told to
-cancel too, and the record it would write later is refused (a final status is written only over
-``running``).
+would have done. The same pass frees every drone still working for a mission that ended a while
+ago, so a release that failed while the bridge was away is done later. The worker, should it be
+alive after all (starved of CPU past the TTL), is told to cancel too, and the record it would write
+later is refused (a final status is written only over ``running``).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from datetime import timedelta
 
 from django.conf import settings
 from django.db import transaction
+from django.db.models import Q
 from django.utils import timezone
 
 from agent.protocol import now_ms
@@ -31,8 +33,14 @@ from missions.models import Mission, MissionEvent, MissionLogLine
 log = logging.getLogger("missions.reaper")
 
 
+#: How long after a mission ended a drone still working for it counts as left behind (its engine
+#: releases its drones before it records the end, so this is only a margin).
+ORPHAN_GRACE_S = 10.0
+
+
 def reap(fleet: FleetClient) -> list[str]:
-    """End every running mission whose heartbeat is gone; the ids of those ended."""
+    """End every running mission whose heartbeat is gone; the ids of those ended. Then free the
+    drones still working for a mission that has ended (a release that failed, the bridge away)."""
     ttl = settings.FLEETDECK_MISSION_HEARTBEAT_TTL_S
     claimed_before = timezone.now() - timedelta(seconds=ttl)
     running = list(
@@ -40,14 +48,11 @@ def reap(fleet: FleetClient) -> list[str]:
             "id", "on_end", "worker"
         )
     )
-    if not running:
-        return []
-    beating = heartbeat.alive(fleet.redis, [mission_id for mission_id, _, _ in running])
     ended = []
-    for mission_id, on_end, worker in running:
-        if not beating[mission_id] and _end(fleet, mission_id, worker, ttl):
-            _release_drones(fleet, mission_id, on_end)
-            ended.append(mission_id)
+    if running:
+        beating = heartbeat.alive(fleet.redis, [mission_id for mission_id, _, _ in running])
+        ended = [m for m, _, worker in running if not beating[m] and _end(fleet, m, worker, ttl)]
+    _release_left_behind(fleet, ended)
     return ended
 
 
@@ -73,17 +78,34 @@ def _end(fleet: FleetClient, mission_id: str, worker: str, ttl: float) -> bool:
     return True
 
 
-def _release_drones(fleet: FleetClient, mission_id: str, on_end: str) -> None:
-    """``on_end`` for every drone the fleet says works for the mission, then free them; each
-    step is noted in the mission's log."""
-    notes: list[str] = []
+def _release_left_behind(fleet: FleetClient, just_ended: list[str]) -> None:
+    """Drones the fleet lists as working for a mission ``just_ended`` by the reaper, or for one
+    that ended more than :data:`ORPHAN_GRACE_S` ago, get its ``on_end`` and are released."""
     try:
-        held = [view.drone.drone_id for view in fleet.drones() if view.drone.mission_id == mission_id]
+        held: dict[str, list[str]] = {}
+        for view in fleet.drones():
+            if view.drone.mission_id is not None:
+                held.setdefault(view.drone.mission_id, []).append(view.drone.drone_id)
     except FLEET_ERRORS as exc:
-        held = []
-        notes.append(f"could not list the fleet to release the mission's drones: {exc}")
-    if held:
-        apply_on_end(on_end, held, fleet, mission_id, notes.append)
+        log.warning("could not list the fleet to free drones of ended missions: %s", exc)
+        return
+    if not held:
+        return
+    ended = Mission.objects.filter(
+        Q(pk__in=just_ended) | Q(ended_at__lt=timezone.now() - timedelta(seconds=ORPHAN_GRACE_S)),
+        pk__in=list(held),
+        status__in=[s.value for s in MissionStatus if s.final],
+    ).values_list("id", "on_end")
+    for mission_id, on_end in ended:
+        log.warning("mission %s has ended and holds %s: on_end, then release", mission_id, held[mission_id])
+        _release_drones(fleet, mission_id, on_end, held[mission_id])
+
+
+def _release_drones(fleet: FleetClient, mission_id: str, on_end: str, held: list[str]) -> None:
+    """``on_end`` for the mission's drones ``held``, then free them; each step is noted in the
+    mission's log."""
+    notes: list[str] = []
+    apply_on_end(on_end, held, fleet, mission_id, notes.append)
     for drone_id in held:
         try:
             fleet.release_mission(drone_id, mission_id)

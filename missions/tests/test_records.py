@@ -15,10 +15,11 @@ import redis
 from django.utils import timezone
 
 from fleet.api.deps import get_fleet_client
+from fleet.tests.api_support import FleetSeed
 from missions import heartbeat, keys
 from missions.engine.api import Cause, MissionStatus
 from missions.models import Mission, MissionDrone, MissionEvent, MissionLogLine, MissionTraceStep
-from missions.reaper import reap
+from missions.reaper import ORPHAN_GRACE_S, reap
 from missions.recorder import MissionRecorder
 from missions.writer import RecordWriter
 
@@ -122,3 +123,23 @@ def test_the_reaper_ends_only_running_missions_whose_heartbeat_is_gone(
     assert request == {"kind": "cancel", "reason": "unexpected"}, "its worker, if alive, is told to stop"
     assert [e["status"] for e in live() if e["kind"] == "status"] == ["failed"]
     assert reap(get_fleet_client()) == [], "once"
+
+
+def test_the_reaper_frees_drones_still_working_for_a_mission_that_ended_a_while_ago(
+    seed: FleetSeed, fleet_redis: redis.Redis
+) -> None:
+    """No bridge answers here: the release is attempted and its failure noted in the log."""
+    ended = Mission.objects.create(
+        name="e", source="x\n", status="cancelled", cause="user",
+        ended_at=timezone.now() - timedelta(seconds=ORPHAN_GRACE_S + 1),
+    )  # fmt: skip
+    recent = Mission.objects.create(name="r", source="x\n", status="finished", ended_at=timezone.now())
+    seed.telemetry("drone01")
+    seed.assign("drone01", ended.id)
+    seed.telemetry("drone02")
+    seed.assign("drone02", recent.id)
+    assert reap(get_fleet_client()) == []
+    texts = list(MissionLogLine.objects.filter(mission=ended).values_list("text", flat=True))
+    assert texts[0] == "on_end: drone01 is on the ground, disarmed; nothing to do"
+    assert texts[1].startswith("could not release drone01")
+    assert not MissionLogLine.objects.filter(mission=recent).exists(), "its engine is releasing it"
