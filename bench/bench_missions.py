@@ -12,8 +12,9 @@ on the ground, at 2 Hz) and listens on the command topic. Prints:
 - concurrency: for each level L of ``--levels``, L two-drone missions launched at once (each
   ``assign(ANY, ANY)``, a log line, ``sleep``, a log line; no flight commands, the synthetic drones
   do not fly) with 2L drones, followed on ``/ws/missions``: how many ended ``finished`` and how many
-  of those the websocket showed every status of (pending, running, finished). The figure is the
-  largest L with none missed.
+  of those the websocket showed every status of (pending, running, finished) within
+  ``STREAM_GRACE_S`` of the last end. The figure is the largest L with every mission finished and
+  none of its statuses missed.
 
     .venv/bin/python bench/bench_missions.py [--runs 30] [--levels 10,25,50,75] [--hold 10]
 
@@ -51,6 +52,8 @@ from common import (
 )
 
 REDIS_DB = 15
+#: How long after the last mission ended its events may still arrive on the websocket.
+STREAM_GRACE_S = 10.0
 WORKER_ENV = {
     "FLEETDECK_MISSION_HEARTBEAT_TTL_S": "10",
     "FLEETDECK_MISSION_DISPATCH_PERIOD_S": "0.5",
@@ -224,16 +227,23 @@ def bench_level(api: Api, fleet: Fleet, stream: MissionStream, level: int, hold_
     for thread in threads:
         thread.join(120)
     ended = [wait_ended(api, mission_id, hold_s + 300) for mission_id in ids]
-    time.sleep(1.0)  # the last live events
     finished = [m for m in ended if m["status"] == "finished"]
-    complete = [m for m in finished if stream.statuses.get(m["id"]) == ["pending", "running", "finished"]]
+
+    def complete() -> list[dict[str, Any]]:
+        return [m for m in finished if stream.statuses.get(m["id"]) == ["pending", "running", "finished"]]
+
+    deadline = time.monotonic() + STREAM_GRACE_S  # the last events may still be on their way
+    while len(complete()) < len(finished) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    seen = complete()
     causes = Counter(f"{m['status']}/{m['cause']}" for m in ended)
     return {
         "missions": level,
         "launched": len(ids),
         "finished": len(finished),
-        "all_statuses_seen": len(complete),
+        "all_statuses_seen": len(seen),
         "outcomes": dict(causes),
+        "failures": sorted({m["detail"] for m in ended if m["status"] != "finished"})[:3],
         "overlap": max(m["startedMs"] for m in ended) < min(m["endedMs"] for m in ended),
         "wall_s": round(time.monotonic() - started, 1),
         "load_average": round(os.getloadavg()[0], 2),
@@ -276,6 +286,7 @@ def run_all(redis_url: str, runs: int, levels: list[int], hold_s: float) -> dict
                 print("concurrent two-drone missions", row, flush=True)
             stream.close()
             clean = [r["missions"] for r in results["concurrency"] if r["all_statuses_seen"] == r["missions"]]
+            # all_statuses_seen counts finished missions only: equal to the level, all finished too
             results["max_concurrent_without_missed_status"] = max(clean, default=0)
         finally:
             for child in reversed(children):
