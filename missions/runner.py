@@ -15,6 +15,7 @@ import logging
 import os
 import threading
 
+from django.conf import settings
 from django.db import close_old_connections
 from django.utils import timezone
 
@@ -64,7 +65,17 @@ def execute(mission_id: str) -> Outcome | None:
             "mission %s: not pending (claimed elsewhere, cancelled or unknown): nothing to run", mission_id
         )
         return None
-    fleet = get_fleet_client()
+    # A fleet client of its own: its blocking reads (control, end requests, command replies) take
+    # connections from its own pool, never from one the process's other missions wait on.
+    fleet = FleetClient(settings.REDIS_URL)
+    try:
+        return _run(mission, fleet)
+    finally:
+        fleet.redis.close()
+
+
+def _run(mission: Mission, fleet: FleetClient) -> Outcome:
+    mission_id = mission.id
     writer = record_writer()
     recorder = MissionRecorder(mission_id, writer)
     try:
