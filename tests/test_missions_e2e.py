@@ -203,6 +203,10 @@ def test_the_websocket_follows_a_mission_live(ready: Stack) -> None:
         assert any(e["kind"] == "log" and e["text"] == "hello" for e in events())
     finally:
         socket.close()
+    anonymous = LiveSocket(ready.ground.ws_url("").replace("/ws/fleet?token=", "/ws/missions"))
+    wait_until(lambda: anonymous.closed is not None, 15, "the anonymous stream closed")
+    assert anonymous.closed == 4401
+    anonymous.close()
 
 
 def test_cancel_ends_a_flying_mission_within_a_second_and_its_drone_holds(ready: Stack) -> None:
