@@ -10,9 +10,11 @@ is not run a hundred times over.
 
 from __future__ import annotations
 
+import logging
 import os
 
 from celery import Celery
+from celery.signals import after_setup_logger
 
 from missions.keys import MISSIONS_QUEUE
 
@@ -30,6 +32,14 @@ import missions.worker  # noqa: E402, F401 -- connects the worker's start-up sig
 
 def _every(seconds: float, task: str) -> dict[str, object]:
     return {"task": task, "schedule": seconds, "options": {"queue": HOUSEKEEPING_QUEUE, "expires": seconds}}
+
+
+@after_setup_logger.connect
+def _quiet_periodic_tasks(**_: object) -> None:
+    """Beat sends a task every second and the worker would log each twice: that goes below
+    INFO, so the log keeps what happens to missions (``missions.*``) and every warning."""
+    for name in ("celery.beat", "celery.app.trace", "celery.worker.strategy"):
+        logging.getLogger(name).setLevel(logging.WARNING)
 
 
 @app.on_after_finalize.connect

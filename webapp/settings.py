@@ -210,6 +210,7 @@ CELERY_WORKER_PREFETCH_MULTIPLIER = 1
 CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
 # The beat schedule (webapp/celery.py) keeps its state in var/, not in the worker's directory.
 CELERY_BEAT_SCHEDULE_FILENAME = str(VAR_DIR / "celerybeat-schedule")
+CELERY_BEAT_SCHEDULER = "webapp.beat:PrivateScheduler"
 
 # Missions (missions/, docs/missions.md). A running mission's worker refreshes its heartbeat every
 # second; a mission whose heartbeat is older than FLEETDECK_MISSION_HEARTBEAT_TTL_S is ended
