@@ -13,8 +13,9 @@ on the ground, at 2 Hz) and listens on the command topic. Prints:
   ``assign(ANY, ANY)``, a log line, ``sleep``, a log line; no flight commands, the synthetic drones
   do not fly) with 2L drones, followed on ``/ws/missions``: how many ended ``finished`` and how many
   of those the websocket showed every status of (pending, running, finished) within
-  ``STREAM_GRACE_S`` of the last end. The figure is the largest L with every mission finished and
-  none of its statuses missed.
+  ``STREAM_GRACE_S`` of the last end, and whether all ran at one moment (the last started before
+  the first ended; raise ``--hold`` when starting them takes longer). The figure is the largest L
+  with every mission finished, all at once, and none of its statuses missed.
 
     .venv/bin/python bench/bench_missions.py [--runs 30] [--levels 10,25,50,75] [--hold 10]
 
@@ -285,8 +286,13 @@ def run_all(redis_url: str, runs: int, levels: list[int], hold_s: float) -> dict
                 results["concurrency"].append(row)
                 print("concurrent two-drone missions", row, flush=True)
             stream.close()
-            clean = [r["missions"] for r in results["concurrency"] if r["all_statuses_seen"] == r["missions"]]
-            # all_statuses_seen counts finished missions only: equal to the level, all finished too
+            # all_statuses_seen counts finished missions only: equal to the level, all finished too;
+            # "overlap": they all ran at one moment (the last started before the first ended).
+            clean = [
+                r["missions"]
+                for r in results["concurrency"]
+                if r["all_statuses_seen"] == r["missions"] and r["overlap"]
+            ]
             results["max_concurrent_without_missed_status"] = max(clean, default=0)
         finally:
             for child in reversed(children):

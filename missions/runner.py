@@ -41,6 +41,22 @@ from missions.writer import record_writer
 
 log = logging.getLogger("missions.runner")
 
+#: The controls of the missions this process runs now, by mission id.
+_running: dict[str, MissionControl] = {}
+_running_lock = threading.Lock()
+#: The detail of the missions a stopping worker cancels.
+WORKER_STOPPING = "its worker was stopped"
+
+
+def cancel_all(reason: str = WORKER_STOPPING) -> list[str]:
+    """Cancel every mission this process runs (its worker is being stopped: each ends properly,
+    its drones get ``on_end``, rather than waiting for the reaper); the ids."""
+    with _running_lock:
+        running = dict(_running)
+    for control in running.values():
+        control.cancel(reason)
+    return list(running)
+
 
 def claim(mission_id: str) -> Mission | None:
     """Take the mission for this worker, if it is still pending and due; else ``None``."""
@@ -98,11 +114,15 @@ def _run(mission: Mission, fleet: FleetClient) -> Outcome:
     control = MissionControl(on_heartbeat=lambda: heartbeat.beat(fleet.redis, mission_id))
     pump = ControlPump(fleet.redis, mission_id, control)
     pump.start()
+    with _running_lock:
+        _running[mission_id] = control
     stop_following = threading.Event()
     follower = _follow_end_requests(fleet, mission_id, control, stop_following)
     try:
         outcome = run_mission(spec, fleet, recorder, control)
     finally:
+        with _running_lock:
+            _running.pop(mission_id, None)
         stop_following.set()
         pump.stop()
         follower.join(2)

@@ -1,6 +1,8 @@
 """What a Celery worker does for missions when it starts: spare sandboxes started ahead of the first
 mission (``warm_up``) in each process that runs missions, and one reaping of missions left
-``running`` by a worker that is gone (after a reboot of everything, all of them)."""
+``running`` by a worker that is gone (after a reboot of everything, all of them). When it is told
+to stop (SIGTERM, SIGINT: Celery's warm shutdown), it cancels the missions it runs, which end
+properly (their drones get ``on_end``) before it exits."""
 
 from __future__ import annotations
 
@@ -9,7 +11,7 @@ import threading
 from typing import Any
 
 from celery.concurrency.prefork import TaskPool as PreforkPool
-from celery.signals import worker_process_init, worker_ready
+from celery.signals import worker_process_init, worker_ready, worker_shutting_down
 
 from missions.keys import MISSIONS_QUEUE
 
@@ -37,6 +39,14 @@ def _on_ready(sender: Any = None, **_: Any) -> None:
     if takes_missions and not isinstance(getattr(sender, "pool", None), PreforkPool):
         _warm_up()
     threading.Thread(target=_reap_once, name="missions-reap-at-start", daemon=True).start()
+
+
+@worker_shutting_down.connect
+def _on_stopping(**_: Any) -> None:
+    """Called in the signal handler: the cancels go out from a thread of their own."""
+    from missions.runner import cancel_all
+
+    threading.Thread(target=cancel_all, name="missions-cancel-at-stop", daemon=True).start()
 
 
 def _reap_once() -> None:

@@ -10,6 +10,7 @@ every drone on the ground, disarmed and free.
 
 from __future__ import annotations
 
+import signal
 import threading
 import time
 from collections.abc import Iterator
@@ -292,6 +293,20 @@ def test_a_mission_whose_worker_is_killed_ends_unexpected_and_its_drone_gets_on_
     # Never delivered again: the surviving and the new worker leave it alone.
     time.sleep(3)
     assert ready.mission(mission["id"])["status"] == "failed"
+
+
+def test_a_worker_told_to_stop_cancels_its_missions_which_end_properly(ready: Stack) -> None:
+    mission = ready.launch(FLY, on_end="hold")
+    running = ready.wait_log(mission["id"], "airborne", 120)
+    drone_id = running["activeDrones"][0]
+    worker = ready.worker_of(running)
+    worker.proc.send_signal(signal.SIGTERM)
+    ended = ready.wait_status(mission["id"], FINAL, 30)
+    assert ended["status"] == "cancelled" and ended["detail"] == "its worker was stopped", _summary(ended)
+    assert f"on_end: {drone_id} told to hold" in [line["text"] for line in ended["logs"]]
+    assert ready.drone(drone_id)["info"]["mission"] is None
+    assert worker.proc.wait(30) == 0
+    ready.replace(worker)
 
 
 def test_two_missions_racing_for_the_same_drones_never_share_one(ready: Stack) -> None:
