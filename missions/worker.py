@@ -1,6 +1,7 @@
 """What a Celery worker does for missions when it starts: spare sandboxes started ahead of the first
 mission (``warm_up``) in each process that runs missions, and one reaping of missions left
-``running`` by a worker that is gone (after a reboot of everything, all of them). When it is told
+``running`` by a worker that is gone (after a reboot of everything, all of them), by each worker of
+the missions queue. When it is told
 to stop (SIGTERM, SIGINT: Celery's warm shutdown), it cancels the missions it runs, which end
 properly (their drones get ``on_end``) before it exits."""
 
@@ -32,11 +33,12 @@ def _on_pool_process(**_: Any) -> None:
 
 @worker_ready.connect
 def _on_ready(sender: Any = None, **_: Any) -> None:
-    """The worker's main process: it runs the missions unless its pool is of processes, or it
-    does not take missions at all (a worker of the housekeeping queue only)."""
+    """The worker's main process, if it takes missions: spares (unless its pool is of processes,
+    which warm up themselves) and one reaping."""
     queues = {queue.name for queue in getattr(getattr(sender, "task_consumer", None), "queues", [])}
-    takes_missions = not queues or MISSIONS_QUEUE in queues
-    if takes_missions and not isinstance(getattr(sender, "pool", None), PreforkPool):
+    if queues and MISSIONS_QUEUE not in queues:
+        return  # not a mission worker: neither sandboxes nor missions are its business
+    if not isinstance(getattr(sender, "pool", None), PreforkPool):
         _warm_up()
     threading.Thread(target=_reap_once, name="missions-reap-at-start", daemon=True).start()
 
