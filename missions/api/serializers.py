@@ -59,13 +59,11 @@ class LaunchSerializer(serializers.Serializer):
     )
 
 
-class UploadSerializer(serializers.Serializer):
+class UploadSerializer(LaunchSerializer):
     """A ``multipart/form-data`` launch: the ``.py`` file, and the other fields beside it."""
 
+    source = None  # type: ignore[assignment] -- the file takes its place
     file = serializers.FileField(help_text="The mission's .py file, UTF-8.")
-    name = serializers.CharField(required=False)
-    on_end = serializers.ChoiceField(choices=list(ON_END_CHOICES), required=False)
-    start_at = serializers.DateTimeField(required=False)
 
 
 class ProblemSerializer(serializers.Serializer):

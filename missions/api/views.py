@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from django.conf import settings
 from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema, extend_schema_view
 from rest_framework import status, viewsets
 from rest_framework.decorators import action
@@ -172,17 +173,11 @@ def _launch_request(request: Request) -> Launch:
         if FILE_FIELD not in request.FILES:
             raise InvalidMission({FILE_FIELD: ["upload the mission's .py file in this field"]})
         file = request.FILES[FILE_FIELD]
-        upload = (file.name or "", file.read(_limit() + 1))
+        upload = (file.name or "", file.read(settings.FLEETDECK_MISSION_MAX_SOURCE_BYTES + 1))
         data = {key: data.get(key) for key in data if key != FILE_FIELD}
     elif not isinstance(data, dict):
         raise InvalidMission({"message": ["the body must be a JSON object or a multipart upload"]})
     return check_launch(data, upload)
-
-
-def _limit() -> int:
-    from django.conf import settings
-
-    return settings.FLEETDECK_MISSION_MAX_SOURCE_BYTES
 
 
 def _detail(mission: Any) -> dict[str, Any]:
