@@ -309,6 +309,21 @@ def test_a_worker_told_to_stop_cancels_its_missions_which_end_properly(ready: St
     ready.replace(worker)
 
 
+def test_a_pilot_taking_a_drone_over_cancels_its_mission_through_the_worker(ready: Stack) -> None:
+    """The bridge's request to end the mission reaches the worker's task on the mission's stream."""
+    mission = ready.launch(FLY)
+    running = ready.wait_log(mission["id"], "airborne", 120)
+    drone_id = running["activeDrones"][0]
+    assert ready.fleet is not None
+    ready.fleet.sim.fault(DRONES.index(drone_id), fault="rc_takeover", duration_s=30)
+    try:
+        ended = ready.wait_status(mission["id"], FINAL, 60)
+        assert (ended["status"], ended["cause"]) == ("cancelled", "manual"), _summary(ended)
+        assert ended["detail"].startswith(f"{drone_id}: ")
+    finally:
+        ready.fleet.sim.fault(DRONES.index(drone_id), fault="rc_takeover", clear=True)
+
+
 def test_two_missions_racing_for_the_same_drones_never_share_one(ready: Stack) -> None:
     source = 'a, b = assign(ANY, ANY)\nlog("got", a.id, b.id)\nsleep(2 * s)\n'
     first, second = ready.launch(source), ready.launch(source)
