@@ -229,6 +229,16 @@ def test_cancel_ends_a_flying_mission_within_a_second_and_its_drone_holds(ready:
     assert f"on_end: {drone_id} told to hold" in texts
 
 
+def test_cancel_ends_code_that_never_reaches_a_statement_by_killing_its_sandbox(ready: Stack) -> None:
+    mission = ready.launch('log("busy")\nx = sum(i * i for i in range(10 ** 12))\n')
+    ready.wait_log(mission["id"], "busy")
+    started = time.monotonic()
+    reply = ready.api.request("DELETE", f"/api/missions/{mission['id']}")
+    print(f"DELETE answered after {(time.monotonic() - started) * 1000:.0f} ms")
+    assert reply.status == 200, reply
+    assert (reply.json()["status"], reply.json()["cause"]) == ("cancelled", "user")
+
+
 def test_pause_holds_the_drones_and_resume_carries_the_mission_on(ready: Stack) -> None:
     source = """\
 d = assign(ANY)
