@@ -27,7 +27,7 @@ CANCEL_POLL_S = 0.05
 
 def get_mission(mission_id: str) -> Mission:
     try:
-        return Mission.objects.select_related("author").get(pk=mission_id)
+        return Mission.objects.get(pk=mission_id)
     except Mission.DoesNotExist:
         raise MissionNotFound(f"no mission {mission_id!r}", missionId=mission_id) from None
 

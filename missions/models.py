@@ -54,8 +54,8 @@ class Mission(models.Model):
     #: ``host:pid`` of the worker that claimed it.
     worker = models.CharField(max_length=200, blank=True)
     plugins = models.JSONField(default=list, blank=True)
+    #: The drones it holds now (those it has ever held are its :class:`MissionDrone` rows).
     active_drones = models.JSONField(default=list, blank=True)
-    used_drones = models.JSONField(default=list, blank=True)
 
     class Meta:
         ordering = ["-created_at", "-id"]
@@ -70,7 +70,8 @@ class Mission(models.Model):
 
 
 class MissionDrone(models.Model):
-    """A drone the mission has held: what the history's drone filter queries."""
+    """A drone the mission has held (``usedDrones``, in the order it first took them, and what
+    the history's drone filter queries)."""
 
     mission = models.ForeignKey(Mission, on_delete=models.CASCADE, related_name="drones")
     drone_id = models.CharField(max_length=64, db_index=True)

@@ -84,7 +84,7 @@ class MissionRecorder:
         self._writer.update(
             Update(
                 self.mission_id,
-                {"active_drones": list(active), "used_drones": list(used)},
+                {"active_drones": list(active)},
                 event=("drones", {"atMs": at_ms, "active": list(active), "used": list(used)}),
                 drones=new,
             )

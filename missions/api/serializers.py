@@ -108,7 +108,7 @@ class MissionSerializer(serializers.ModelSerializer):
     startedMs = MsField(source="started_at", allow_null=True)
     endedMs = MsField(source="ended_at", allow_null=True)
     activeDrones = serializers.ListField(source="active_drones", child=serializers.CharField())
-    usedDrones = serializers.ListField(source="used_drones", child=serializers.CharField())
+    usedDrones = serializers.SerializerMethodField(help_text="Every drone it has held, first taken first.")
     plugins = serializers.ListField(child=serializers.DictField())
 
     class Meta:
@@ -138,6 +138,10 @@ class MissionSerializer(serializers.ModelSerializer):
     @extend_schema_field(serializers.ChoiceField(choices=CAUSES, allow_null=True))
     def get_cause(self, mission: Mission) -> str | None:
         return mission.cause or None
+
+    @extend_schema_field(serializers.ListField(child=serializers.CharField()))
+    def get_usedDrones(self, mission: Mission) -> list[str]:
+        return [row.drone_id for row in sorted(mission.drones.all(), key=lambda row: row.id)]
 
     @extend_schema_field(serializers.CharField(allow_null=True))
     def get_causeMessage(self, mission: Mission) -> str | None:

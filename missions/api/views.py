@@ -108,7 +108,7 @@ class MissionViewSet(viewsets.ViewSet):
             query.validated_data.get("drone"),
         )
         paginator = MissionPagination()
-        page = paginator.paginate_queryset(found.select_related("author"), request, view=self)
+        page = paginator.paginate_queryset(found.prefetch_related("drones"), request, view=self)
         return paginator.get_paginated_response(s.MissionSerializer(page, many=True).data)
 
     def retrieve(self, request: Request, pk: str) -> Response:

@@ -36,7 +36,6 @@ class Migration(migrations.Migration):
                 ('worker', models.CharField(blank=True, max_length=200)),
                 ('plugins', models.JSONField(blank=True, default=list)),
                 ('active_drones', models.JSONField(blank=True, default=list)),
-                ('used_drones', models.JSONField(blank=True, default=list)),
                 ('author', models.ForeignKey(blank=True, null=True, on_delete=django.db.models.deletion.SET_NULL, related_name='+', to=settings.AUTH_USER_MODEL)),
             ],
             options={

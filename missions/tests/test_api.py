@@ -290,8 +290,9 @@ def test_a_mission_shows_its_log_trace_drones_and_their_tracks(
 ) -> None:
     mission_id = launch(operator).json()["id"]
     Mission.objects.filter(pk=mission_id).update(
-        status="failed", cause="script", detail="NameError: x", line=3, used_drones=["drone01"]
+        status="failed", cause="script", detail="NameError: x", line=3
     )
+    MissionDrone.objects.create(mission_id=mission_id, drone_id="drone01")
     MissionLogLine.objects.create(mission_id=mission_id, at_ms=1000, subroutine="main", text="hello")
     MissionTraceStep.objects.bulk_create(
         MissionTraceStep(mission_id=mission_id, at_ms=1000 + i, line=1 + i % 3, subroutine="main")

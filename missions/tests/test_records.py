@@ -72,7 +72,7 @@ def test_the_writer_batches_a_missions_records_and_publishes_them_after_the_comm
         "NameError",
         7,
     )
-    assert mission.ended_at is not None and mission.active_drones == [] and mission.used_drones == ["drone01"]
+    assert mission.ended_at is not None and mission.active_drones == []
     assert [line.text for line in MissionLogLine.objects.filter(mission=mission)] == [
         f"line {i}" for i in range(50)
     ]
