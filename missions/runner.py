@@ -2,11 +2,11 @@
 
 The claim is one conditional UPDATE (``pending`` → ``running``, naming this worker): a second
 delivery of the same task, or a mission cancelled before a worker took it, finds nothing to claim
-and does nothing. The heartbeat is set right after the claim and refreshed by the engine every
-second; the reaper allows a claim :data:`settings.FLEETDECK_MISSION_HEARTBEAT_TTL_S` before it
-looks for one. For the mission's life two threads feed its control: the API's requests
-(:class:`missions.control.ControlPump`) and the fleet bridge's requests to end it
-(:func:`missions.engine.fleet_end.follow_end_requests`).
+and does nothing. The heartbeat is set right after the claim and refreshed every second until
+the task returns (:class:`missions.heartbeat.Beating`); the reaper allows a claim
+``FLEETDECK_MISSION_HEARTBEAT_TTL_S`` before it looks for one. For the mission's life two threads
+feed its control: the API's requests (:class:`missions.control.ControlPump`) and the fleet bridge's
+requests to end it (:func:`missions.engine.fleet_end.follow_end_requests`).
 """
 
 from __future__ import annotations
@@ -85,7 +85,8 @@ def execute(mission_id: str) -> Outcome | None:
     # connections from its own pool, never from one the process's other missions wait on.
     fleet = FleetClient(settings.REDIS_URL)
     try:
-        return _run(mission, fleet)
+        with heartbeat.Beating(fleet.redis, mission_id):
+            return _run(mission, fleet)
     finally:
         fleet.redis.close()
 
@@ -108,10 +109,9 @@ def _run(mission: Mission, fleet: FleetClient) -> Outcome:
         outcome = Outcome(MissionStatus.FAILED, Cause.UNEXPECTED, f"the worker cannot run it: {exc}")
         writer.update(final_update(mission_id, outcome, now_ms()))
         writer.flush()
-        heartbeat.stop(fleet.redis, mission_id)
         return outcome
     close_old_connections()  # the run writes through the writer's connection, not this thread's
-    control = MissionControl(on_heartbeat=lambda: heartbeat.beat(fleet.redis, mission_id))
+    control = MissionControl()
     pump = ControlPump(fleet.redis, mission_id, control)
     pump.start()
     with _running_lock:
@@ -128,7 +128,6 @@ def _run(mission: Mission, fleet: FleetClient) -> Outcome:
         follower.join(2)
         if not writer.flush():
             log.error("mission %s: its records were not all written within the flush timeout", mission_id)
-        heartbeat.stop(fleet.redis, mission_id)
     log.info("mission %s ended %s (%s)", mission_id, outcome.status, outcome.cause)
     return outcome
 
