@@ -5,6 +5,7 @@ drone having to speak, and no persistence is needed (docs/deployment.md)."""
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -72,6 +73,36 @@ def test_a_redis_restarted_empty_gets_the_live_state_back(
         # And the bridge goes on as before.
         node.publish("telem", messages.telemetry("rr01", heading=99.0))
         wait_for(lambda: client.drone("rr01").telemetry["heading"] == 99.0, 10, "new telemetry")
+    finally:
+        bridge.stop()
+        node.close()
+        rdb.close()
+
+
+def test_a_request_to_end_a_mission_made_while_redis_is_down_is_on_its_stream_once_redis_is_back(
+    server: RedisServer, bridge_db: Path, topics: dict[str, str]
+) -> None:
+    port = server.port
+    assert port is not None
+    client = FleetClient(server.url, settings=FleetSettings(drone_timeout_ms=600_000))
+    rdb = redis.Redis.from_url(server.url, decode_responses=True)
+    node = DroneNode(topics)
+    bridge = BridgeProcess(
+        server.url, f"sqlite:///{bridge_db}", topics, **{**BRIDGE_ENV, "FLEETDECK_DRONE_TIMEOUT_MS": "600000"}
+    )
+    try:
+        node.wait_matched()
+        node.publish("telem", messages.telemetry("rr03"))
+        wait_record(rdb, "rr03", lambda r: r["state"] == "ready", "ready")
+        client.assign_mission("rr03", "m-10")
+
+        server.stop()
+        node.publish("telem", messages.telemetry("rr03", healthFail=["gyrometer"]))
+        time.sleep(1.0)  # the bridge handles it with Redis down (its writer retries meanwhile)
+        server.start(port=port)
+        requests = wait_for(lambda: client.read_end_requests("m-10", timeout_s=0.5)[0], 30, "the request")
+        assert [(r.drone_id, r.cause) for r in requests] == [("rr03", "drone_error")]
+        assert "Redis unreachable, retrying" in bridge.output()
     finally:
         bridge.stop()
         node.close()

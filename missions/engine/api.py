@@ -1,9 +1,10 @@
 """The interface between one mission run (this engine) and the application around it.
 
 The application (the Django app and its Celery task) builds a :class:`MissionSpec`, a
-:class:`Recorder` (database + websocket) and a :class:`MissionControl` (fed from the API and from the
-fleet bridge's mission-end events), and calls :func:`run_mission`, which blocks until the mission is
-over and returns its :class:`Outcome`. :func:`validate_source` checks a mission at upload.
+:class:`Recorder` (database + websocket) and a :class:`MissionControl` (fed from the API and, by
+``missions.engine.fleet_end.follow_end_requests``, from the fleet's requests to end the mission),
+and calls :func:`run_mission`, which blocks until the mission is over and returns its
+:class:`Outcome`. :func:`validate_source` checks a mission at upload.
 
 Framework-free: nothing here imports Django, and the engine reaches drones only through
 :class:`fleet.client.FleetClient`.
@@ -184,7 +185,8 @@ class MissionControl:
     """The application's handle on a running mission; thread-safe.
 
     The application calls :meth:`cancel`, :meth:`pause`, :meth:`resume` (from the API) and
-    :meth:`end_requested` (from the bridge's mission-end hook), before or during the run; the engine
+    :meth:`end_requested` (the fleet's requests: ``missions.engine.fleet_end.follow_end_requests``
+    feeds them from the mission's end stream), before or during the run; the engine
     takes them in order with :meth:`next_event`. The engine calls :meth:`heartbeat` about every
     second while it runs: pass ``on_heartbeat`` (or override it) to refresh a liveness key."""
 

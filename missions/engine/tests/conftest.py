@@ -44,6 +44,6 @@ def fleet(flying: FlyingFleet) -> Iterator[FlyingFleet]:
 
 @pytest.fixture
 def end_requests(flying: FlyingFleet) -> Iterator[EndRequests]:
-    pump = EndRequests(flying.redis_url)
+    pump = EndRequests(flying.client)
     yield pump
     pump.close()

@@ -23,7 +23,6 @@ from fleet.client import BridgeTimeout, FleetClient
 from fleet.domain.errors import CommandNotAdmitted
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
-from fleet.tests.hooks import CALLS_KEY
 from fleet.tests.support import BridgeProcess, migrate, unique_topics
 from missions.dsl.geo import Coordinates
 from tests.ros_probe import wait_until
@@ -38,6 +37,7 @@ BRIDGE_ENV = {
     "FLEETDECK_HEARTBEAT_PERIOD_MS": "200",
     "FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS": "0",
     "FLEETDECK_SENSOR_TIMEOUT_TEMPERATURE_MS": "1500",
+    "FLEETDECK_MISSION_END_HOOK": "",  # the bridge's default: missions read their end streams
 }
 OPERATOR = CommandSource(SourceKind.USER, "test operator")
 
@@ -161,7 +161,6 @@ class FlyingFleet:
             for check in ("accel", "gps"):
                 sim.fault(0, fault="health_fail", check=check, clear=True)
             sim.fault(0, fault="battery_drop", fraction=1.0)
-        self.redis.delete(CALLS_KEY)
         wait_until(lambda: all([self._settle(d) for d in self.ids]), 150, f"{self.ids} ready on the ground")
 
     def _settle(self, drone_id: str) -> bool:

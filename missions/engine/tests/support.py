@@ -1,11 +1,10 @@
 """What the engine's tests share: an in-memory recorder (the test's collaborator in place of the
 application's database), mission specs, runs in the background, and the bridge's mission-end
-requests delivered to running missions as the application does (a Redis list the bridge's test hook
-writes, read into each mission's control)."""
+requests delivered to running missions as the application does (a follower of each mission's end
+stream, ``missions/engine/fleet_end.py``, feeding its control)."""
 
 from __future__ import annotations
 
-import json
 import textwrap
 import threading
 import time
@@ -15,11 +14,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import pytest
-import redis
 
 from fleet.client import FleetClient
-from fleet.tests.hooks import CALLS_KEY
 from missions.engine.api import Limits, MissionControl, MissionSpec, MissionStatus, Outcome, run_mission
+from missions.engine.fleet_end import follow_end_requests
 from plugins.registry import PluginRegistry
 from tests.ros_probe import wait_until
 
@@ -127,37 +125,30 @@ def run(
 
 
 class EndRequests:
-    """The application's part in the bridge's mission-end hook, for tests: the bridge's test hook
-    RPUSHes each request to a Redis list; this thread hands them to the running missions' controls."""
+    """The application's part in the fleet's requests to end missions, for tests: a follower of
+    each attached mission's end stream (``follow_end_requests``) on a thread of its own."""
 
-    def __init__(self, redis_url: str):
-        self._redis = redis.Redis.from_url(redis_url, decode_responses=True)
-        self._controls: dict[str, MissionControl] = {}
-        self._lock = threading.Lock()
-        self._running = True
-        self._thread = threading.Thread(target=self._pump, name="end-requests", daemon=True)
-        self._thread.start()
+    def __init__(self, fleet: FleetClient):
+        self._fleet = fleet
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
 
     def attach(self, mission_id: str, control: MissionControl) -> MissionControl:
-        with self._lock:
-            self._controls[mission_id] = control
+        thread = threading.Thread(
+            target=follow_end_requests,
+            args=(self._fleet, mission_id, control, self._stop),
+            name=f"end-requests-{mission_id}",
+            daemon=True,
+        )
+        thread.start()
+        self._threads.append(thread)
         return control
 
-    def _pump(self) -> None:
-        while self._running:
-            item = self._redis.blpop([CALLS_KEY], timeout=0.2)
-            if item is None:
-                continue
-            event = json.loads(item[1])
-            with self._lock:
-                control = self._controls.get(event["mission_id"])
-            if control is not None:
-                control.end_requested(event["drone_id"], event["cause"], event["detail"])
-
     def close(self) -> None:
-        self._running = False
-        self._thread.join(2)
-        self._redis.close()
+        self._stop.set()
+        for thread in self._threads:
+            thread.join(5)
+            assert not thread.is_alive(), f"{thread.name} did not return once stopped"
 
 
 #: Redis database for missions that use no drone (no bridge writes there).

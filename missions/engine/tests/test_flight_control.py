@@ -4,6 +4,7 @@ stack; plugins watching the mission's drones."""
 from __future__ import annotations
 
 import time
+import uuid
 from typing import Any
 
 import pytest
@@ -150,6 +151,47 @@ def test_a_silent_drone_fails_the_mission_with_timeout(fleet: FlyingFleet, end_r
         fleet.start_agent("drone02")
     assert result(outcome) == (MissionStatus.FAILED, Cause.TIMEOUT), outcome
     assert (outcome.detail or "").startswith("drone02: no message for")
+
+
+def test_a_request_to_end_made_before_anyone_follows_still_ends_the_mission(fleet: FlyingFleet) -> None:
+    """The request waits on the mission's stream: a worker that starts following late (or
+    reconnects to Redis) still ends the mission."""
+    control = MissionControl()
+    mission_id = f"t-late-{uuid.uuid4().hex[:6]}"
+    mission = Run(HOVER, fleet.client, mission_id=mission_id, control=control)
+    mission.wait_log(lambda t: t == "up", "the drone up")
+    fleet.sim("drone01").fault(0, fault="rc_takeover", duration_s=30)
+    requests = wait_for(
+        lambda: fleet.client.read_end_requests(mission_id, timeout_s=0.5)[0], "the request on the stream"
+    )
+    assert [(r.drone_id, r.cause) for r in requests] == [("drone01", "manual")]
+    assert mission.outcome is None  # nobody has told the mission yet
+    follower = EndRequests(fleet.client)
+    follower.attach(mission_id, control)
+    try:
+        outcome = mission.wait(60)
+    finally:
+        follower.close()
+        fleet.sim("drone01").fault(0, fault="rc_takeover", clear=True)
+    assert result(outcome) == (MissionStatus.CANCELLED, Cause.MANUAL), outcome
+
+
+def test_a_sensor_that_stops_ends_the_mission_that_asked_for_it(
+    fleet: FlyingFleet, end_requests: EndRequests
+) -> None:
+    """The mission never reads the sensor: only the bridge's SensorLost, through the stream,
+    can end it."""
+    fleet.attach_temperature("drone01")
+    mission = Run(
+        'd = assign(temperature)\nlog("up")\nx = channel.never\n',
+        fleet.client,
+        **attached(end_requests, f"t-sensor-{uuid.uuid4().hex[:6]}"),
+    )
+    mission.wait_log(lambda t: t == "up", "the mission to hold drone01")
+    fleet.detach_temperature("drone01")  # the sensor node stops; the ground times it out
+    outcome = mission.wait(60)
+    assert result(outcome) == (MissionStatus.FAILED, Cause.SENSOR), outcome
+    assert outcome.detail == "drone01: temperature sensor lost", outcome
 
 
 class Watcher:
