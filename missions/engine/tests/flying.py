@@ -9,7 +9,9 @@ The drones stand apart on an east-west line (``SPACING_M``), so "the closest dro
 from __future__ import annotations
 
 import contextlib
+import json
 import signal
+import sqlite3
 import sys
 import time
 from pathlib import Path
@@ -55,6 +57,7 @@ class FlyingFleet:
         self.topics = unique_topics()
         database = tmp / "ground.sqlite3"
         migrate(f"sqlite:///{database}")
+        self.database = database
         self.tmp = tmp
         self.sims: list[Simulator] = []
         self.agents: list[Agent] = []
@@ -92,9 +95,17 @@ class FlyingFleet:
     def sim(self, drone_id: str) -> Simulator:
         return self.sims[self.ids.index(drone_id)]
 
-    def attach_temperature(self, drone_id: str) -> None:
+    def attach_temperature(
+        self,
+        drone_id: str,
+        *,
+        environment_c: float = 21.5,
+        heat_sources: list[dict[str, Any]] | None = None,
+        rate_ms: int = 200,
+    ) -> None:
         """The temperature sensor node (``python -m agent.sensors.temperature``) on ``drone_id``,
-        until :meth:`detach_temperature`; returns once the ground lists the sensor."""
+        reading ``environment_c`` away from the ``heat_sources`` (as its configuration file has
+        them, docs/agent.md), until :meth:`detach_temperature`; returns once the ground lists it."""
         config = self.tmp / f"temperature-{drone_id}.yml"
         config.write_text(
             yaml.safe_dump(
@@ -102,8 +113,9 @@ class FlyingFleet:
                     "droneId": drone_id,
                     "telemTopic": self.topics["telem"],
                     "sensorTopic": self.topics["sensors"],
-                    "rate": 200,
-                    "environmentTemp": 21.5,
+                    "rate": rate_ms,
+                    "environmentTemp": environment_c,
+                    "heatSources": heat_sources or [],
                 }
             )
         )
@@ -127,6 +139,23 @@ class FlyingFleet:
     def start_agent(self, drone_id: str) -> None:
         index = self.ids.index(drone_id)
         self.agents[index] = Agent(drone_id, self._agent_config(self.sims[index]), self.tmp)
+
+    def recorded(self, mission_id: str) -> list[tuple[str, dict[str, Any]]]:
+        """Every telemetry message the ground recorded for ``mission_id`` (the bridge's history
+        table, one row per message here): (drone id, message), in the order they were sent."""
+        rows = self._history("WHERE mission_id = ? ORDER BY timestamp, id", mission_id)
+        return [(drone_id, json.loads(data)) for drone_id, data in rows]
+
+    def recorded_after(self, drone_id: str, at_ms: int) -> bool:
+        """Whether the ground has recorded a message ``drone_id`` sent after ``at_ms`` (the history
+        is written in order: everything before it is recorded too)."""
+        rows = self._history("WHERE drone_id = ? ORDER BY timestamp DESC, id DESC LIMIT 1", drone_id)
+        return bool(rows) and json.loads(rows[0][1])["timestamp"] > at_ms
+
+    def _history(self, where: str, value: str) -> list[tuple[str, str]]:
+        with contextlib.closing(sqlite3.connect(self.database, timeout=10)) as db:
+            query = f"SELECT drone_id, data FROM fleet_telemetrysample {where}"
+            return db.execute(query, (value,)).fetchall()
 
     def position(self, drone_id: str) -> tuple[float, float]:
         position = self.client.drone(drone_id).telemetry["position"]

@@ -1,0 +1,51 @@
+"""Mapping: one drone sweeps a rectangle in parallel legs (a lawnmower path), then lands.
+
+The area starts where the drone is (or at START, when one is given) and lies ahead of it and to its
+right: each leg runs WIDTH across, first to the drone's right, then back, in STEPS_ACROSS moves
+(the drone stops at each); between two legs it moves LENGTH / STEPS_AHEAD further ahead, so it flies
+STEPS_AHEAD + 1 legs. With REPLACE_BELOW (a battery fraction), a drone whose battery has fallen
+below it before a move is replaced: the closest free drone flies to where it is, facing the same way,
+and carries on the sweep, while the tired one flies home (a lazy replacement: checked only between
+moves, by the mission itself rather than by a plugin).
+"""
+
+WIDTH = 100 * m  # across, to the drone's right
+LENGTH = 80 * m  # ahead of the drone
+STEPS_ACROSS = 2  # moves per leg
+STEPS_AHEAD = 4  # steps between legs: STEPS_AHEAD + 1 legs
+HEIGHT = 5 * m  # above home
+SPEED = 5 * m / s
+START = None  # a place to fly to before the sweep, e.g. point(40.6335, -8.6606)
+REPLACE_BELOW = None  # a battery fraction, e.g. 0.4; None never replaces the drone
+
+
+def fly(d, **movement):
+    """One move of the sweep, by a fresh drone when the battery is below REPLACE_BELOW."""
+    if REPLACE_BELOW is not None and d.battery < REPLACE_BELOW:
+        tired = f"{d.id} at {round(d.battery * 100)}%"
+        replace(d)
+        log(f"{tired} replaced by {d.id}")
+    move(d, speed=SPEED, **movement)
+
+
+def map_area(d, width, length, steps_across, steps_ahead, *, start=None):
+    """The sweep: legs across (to the drone's right, then back), a step ahead between legs."""
+    if start is not None:
+        move(d, to=start, speed=SPEED)
+    across = d.heading + 90 * deg
+    for leg in range(steps_ahead + 1):
+        log(f"leg {leg + 1} of {steps_ahead + 1} by {d.id}")
+        if leg % 2 == 1:  # still facing along the leg across: ahead is on the left
+            fly(d, left=length / steps_ahead)
+        elif leg > 0:  # facing back along the last leg: ahead is on the right
+            fly(d, right=length / steps_ahead)
+        turn(d, to=across if leg % 2 == 0 else across + 180 * deg)
+        for _ in range(steps_across):
+            fly(d, forward=width / steps_across)
+
+
+d = assign(ANY)
+arm(d)
+takeoff(d, HEIGHT)
+map_area(d, WIDTH, LENGTH, STEPS_ACROSS, STEPS_AHEAD, start=START)
+land(d)
