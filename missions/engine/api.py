@@ -179,6 +179,8 @@ class ControlEvent:
     drone_id: str | None = None
     cause: Cause | None = None
     detail: str | None = None
+    #: The sensor type an ``end`` with cause ``sensor`` is about, when the fleet named it.
+    sensor: str | None = None
 
 
 class MissionControl:
@@ -207,10 +209,13 @@ class MissionControl:
     def resume(self) -> None:
         self._push(ControlEvent("resume"))
 
-    def end_requested(self, drone_id: str, cause: Cause | str, detail: str) -> None:
+    def end_requested(
+        self, drone_id: str, cause: Cause | str, detail: str, sensor: str | None = None
+    ) -> None:
         """The fleet asks the mission to end because of ``drone_id`` (error state, manual mode,
-        automatic return, timeout, sensor lost, command failure, link loss)."""
-        self._push(ControlEvent("end", drone_id=drone_id, cause=Cause(cause), detail=detail))
+        automatic return, timeout, sensor lost, command failure, link loss). For a lost sensor,
+        ``sensor`` names its type: the mission ends only if it asked for the drone by that sensor."""
+        self._push(ControlEvent("end", drone_id=drone_id, cause=Cause(cause), detail=detail, sensor=sensor))
 
     def heartbeat(self) -> None:
         if self._on_heartbeat is not None:

@@ -74,4 +74,4 @@ def follow_end_requests(
             )
             failing_since = None
         for request in requests:
-            control.end_requested(request.drone_id, request.cause, request.detail)
+            control.end_requested(request.drone_id, request.cause, request.detail, request.sensor_type)

@@ -28,6 +28,7 @@ from missions.engine.api import (
     Outcome,
     Recorder,
 )
+from missions.engine.holdings import Slot
 from missions.engine.on_end import apply_on_end
 from missions.engine.requests import RequestHandler, Violation
 from missions.engine.session import SafeRecorder, Session, now_ms
@@ -182,10 +183,9 @@ class Supervisor:
             session.log(
                 f"{event.drone_id}: {event.cause.message} ({event.detail}); the mission no longer holds it"
             )
-        elif event.cause is Cause.SENSOR and slot.kind != "sensors":
-            session.log(
-                f"{event.drone_id}: {event.detail}; the mission did not ask for its sensors and goes on"
-            )
+        elif event.cause is Cause.SENSOR and not _asked_for(slot, event.sensor):
+            asked = "its sensors" if event.sensor is None else f"its {event.sensor} sensor"
+            session.log(f"{event.drone_id}: {event.detail}; the mission did not ask for {asked} and goes on")
         else:
             session.conclude(event.cause, f"{event.drone_id}: {event.detail}", None)
 
@@ -229,3 +229,8 @@ class Supervisor:
         box.wait(0.2)
         box.kill()  # if it did not; reaps it and closes the pipes either way
         self._reader_done.wait(1.0)
+
+
+def _asked_for(slot: Slot, sensor: str | None) -> bool:
+    """Whether the mission asked for the drone by its sensors (by this one, when it is named)."""
+    return slot.kind == "sensors" and (sensor is None or sensor in slot.sensors)

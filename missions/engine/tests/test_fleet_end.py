@@ -75,7 +75,11 @@ def test_a_request_written_before_the_follower_started_reaches_the_mission(fleet
         write(fleet, lost)  # and one written while it follows
         event = follower.next()
         assert event == ControlEvent(
-            "end", drone_id="drone01", cause=Cause.SENSOR, detail="temperature sensor lost"
+            "end",
+            drone_id="drone01",
+            cause=Cause.SENSOR,
+            detail="temperature sensor lost",
+            sensor="temperature",
         )
         assert follower.next(1.0) is None  # each request once
     finally:

@@ -223,3 +223,14 @@ def test_a_lost_sensor_ends_the_mission_only_if_it_asked_for_the_sensor(fleet: F
     assert (outcome.cause, outcome.detail) == (Cause.SENSOR, "drone01: temperature sensor lost"), outcome
     assert result(indifferent.wait(60)) == SUCCESS
     assert any("did not ask for its sensors" in t for t in indifferent.recorder.texts("engine"))
+
+
+def test_a_lost_sensor_the_mission_did_not_ask_for_does_not_end_it(fleet: FlyingFleet) -> None:
+    fleet.attach_temperature("drone01")
+    mission = Run('d = assign(temperature)\nlog("up")\nsleep(2)\n', fleet.client)
+    mission.wait_log(lambda t: t == "up", "the mission to hold drone01")
+    mission.control.end_requested("drone01", "sensor", "camera sensor lost", sensor="camera")
+    assert result(mission.wait(60)) == SUCCESS
+    assert "drone01: camera sensor lost; the mission did not ask for its camera sensor and goes on" in (
+        mission.recorder.texts("engine")
+    )
