@@ -20,7 +20,9 @@ from fleet.domain.mission_end import EndRequest, from_event
 from missions.engine.api import ControlEvent, MissionControl
 from missions.engine.causes import Cause
 from missions.engine.fleet_end import follow_end_requests
+from missions.engine.tests.support import wait_for
 from tests.isolation import free_port
+from webapp.redis_server import RedisServer
 
 
 class Follower:
@@ -137,3 +139,30 @@ def test_an_unreachable_redis_is_retried_with_a_log_line_and_stop_still_ends_it(
             follower.close()
     lines = [r.getMessage() for r in caplog.records]
     assert any("m-5: cannot read the fleet's end requests (ConnectionError" in t for t in lines), lines
+
+
+def test_a_follower_that_started_while_redis_was_down_reads_once_it_is_back(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    server = RedisServer()
+    server.start()
+    try:
+        port, url = server.port, server.url
+        server.stop()
+        fleet = FleetClient(url)
+        with caplog.at_level(logging.WARNING, logger="missions.engine.fleet_end"):
+            follower = Follower(fleet, "m-6")
+            try:
+                wait_for(lambda: "cannot read" in caplog.text, "the follower to find Redis down")
+                server.start(port=port)
+                request = EndRequest("drone03", "m-6", MissionEndCause.TIMEOUT, "no message for 4.1s", 7)
+                write(fleet, request)
+                event = follower.next(15)
+                assert event == ControlEvent(
+                    "end", drone_id="drone03", cause=Cause.TIMEOUT, detail="no message for 4.1s"
+                )
+            finally:
+                follower.close()
+        assert "m-6: reading the fleet's end requests again after" in caplog.text
+    finally:
+        server.stop()
