@@ -183,6 +183,8 @@ export class FleetStore {
     if (event.event === "DroneForgotten") {
       return this.drones.delete(event.drone_id);
     }
+    // Not about one drone: the snapshot that follows it replaces every drone's view.
+    if (event.event === "LiveStateRebuilt") return false;
     const known = this.drones.has(event.drone_id);
     if (!known && event.drone_id === "") return false; // a ground event, not about a drone
     const view = this.view(event.drone_id);
