@@ -130,7 +130,7 @@ def simulator_child(fleet: PreparedFleet) -> Child:
         argv += ["--seed", str(args.seed)]
     if args.control_port is not None:
         argv += ["--control-port", str(args.control_port)]
-    return Child("sim", argv, STAGE_SIMULATOR, ready=SIMULATOR_READY)
+    return Child("sim", argv, STAGE_SIMULATOR, ready=SIMULATOR_READY, hold_signals=True)
 
 
 def drone_children(fleet: PreparedFleet) -> list[Child]:

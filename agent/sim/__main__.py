@@ -1,15 +1,20 @@
 """``python -m agent.sim``: start a simulated fleet and print where each vehicle listens.
 
-Exit status 2 with one line naming the bad file, key or value on bad configuration.
+Exit status 0 after a stop (SIGINT or SIGTERM, at any moment, start-up included), 1 when a socket
+cannot be bound, 2 with one line naming the bad file, key or value on bad configuration. The
+simulator (and pymavlink with it) is imported only once the stop handlers are in place, so a stop
+during start-up is never a ``KeyboardInterrupt`` a library could swallow (see :mod:`agent.ros_spin`).
 """
 
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
+import threading
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
+from agent.ros_spin import StopRequest
 from agent.sim.config import (
     AUTOPILOTS,
     ConfigError,
@@ -18,7 +23,9 @@ from agent.sim.config import (
     load_fleet,
     parse_ready_after,
 )
-from agent.sim.server import Simulator
+
+if TYPE_CHECKING:
+    from agent.sim.server import Simulator
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -96,33 +103,42 @@ def config_from_args(args: argparse.Namespace) -> SimConfig:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        cfg = config_from_args(args)
-    except ConfigError as exc:
-        print(f"agent.sim: bad config: {exc}", file=sys.stderr)
-        return 2
-    sim = Simulator(cfg)
-    try:
-        sim.open()
-    except OSError as exc:
-        print(f"agent.sim: {exc.strerror or exc}", file=sys.stderr)
-        return 1
+    with StopRequest() as stop:
+        # Until the simulator runs there is nothing to wind down: a stop ends the process at once.
+        with stop.exiting_at_once("agent.sim"):
+            args = build_parser().parse_args(argv)
+            try:
+                cfg = config_from_args(args)
+            except ConfigError as exc:
+                print(f"agent.sim: bad config: {exc}", file=sys.stderr)
+                return 2
+            from agent.sim.server import Simulator
 
-    def _stop(_sig, _frame) -> None:
-        sim._stop.set()
+            sim = Simulator(cfg)
+            try:
+                sim.open()
+            except OSError as exc:
+                print(f"agent.sim: {exc.strerror or exc}", file=sys.stderr)
+                return 1
+            threading.Thread(target=_stop_on_request, args=(stop, sim), name="stop", daemon=True).start()
+        try:
+            for line in sim.describe_lines():
+                print(line)
+            assert sim.control is not None  # opened above
+            port = sim.control.port
+            print(f"control {cfg.bind}:{port} speedup={cfg.speedup:g} seed={cfg.seed}", flush=True)
+            sim.run()
+        finally:
+            sim.close()
+        print(f"agent.sim: stopped by {stop.name()}", file=sys.stderr)
+        return 0
 
-    signal.signal(signal.SIGINT, _stop)
-    signal.signal(signal.SIGTERM, _stop)
-    for line in sim.describe_lines():
-        print(line)
-    print(f"control {cfg.bind}:{sim.control.port} speedup={cfg.speedup:g} seed={cfg.seed}", flush=True)
 
-    try:
-        sim.run()
-    finally:
-        sim.close()
-    return 0
+def _stop_on_request(stop: StopRequest, sim: Simulator) -> None:
+    """The stop handlers only set a flag; this ends the simulator's loop when it is set."""
+    while not stop.wait(3600.0):
+        pass
+    sim.stop()
 
 
 if __name__ == "__main__":
