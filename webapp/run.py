@@ -167,7 +167,7 @@ def ground_children(host: str, port: int) -> list[Child]:
         Child(
             "web", [python, "-m", "daphne", "-b", host, "-p", str(port), "webapp.asgi:application"], STAGE_WEB
         ),
-        Child("bridge", [python, "manage.py", "fleet_bridge"], STAGE_BRIDGE),
+        Child("bridge", [python, "manage.py", "fleet_bridge"], STAGE_BRIDGE, hold_signals=True),
         Child(
             "worker",
             [python, "-m", "celery", "-A", "webapp", "worker", "--concurrency", "2", "--loglevel", "INFO"],

@@ -214,6 +214,9 @@ class Bridge:
         its threads died (the process must then exit non-zero, for its supervisor to restart it)."""
         for sig in STOP_SIGNALS:
             signal.signal(sig, self.request_stop)
+        # A supervisor may start the bridge with these signals held until it handles them
+        # (agent.launch.supervisor): one that came during Django's start is handled from here.
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
         try:
             self.start()
             calm_gc()  # after start: Django, rclpy and the restored fleet are loaded by now
