@@ -50,7 +50,7 @@ export type LogLevel = (typeof LOG_LEVELS)[number];
 export const SOURCE_KINDS = ["user", "token", "mission", "ground"] as const;
 export type SourceKind = (typeof SOURCE_KINDS)[number];
 
-export const MISSION_END_CAUSES = ["drone_error", "manual", "timeout", "cmd_exec", "return", "link_loss"] as const;
+export const MISSION_END_CAUSES = ["drone_error", "manual", "timeout", "cmd_exec", "return", "link_loss", "sensor"] as const;
 export type MissionEndCause = (typeof MISSION_END_CAUSES)[number];
 
 /** Bounds of one numeric command parameter (JSON Schema keywords). */
