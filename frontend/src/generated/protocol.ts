@@ -50,7 +50,7 @@ export type LogLevel = (typeof LOG_LEVELS)[number];
 export const SOURCE_KINDS = ["user", "token", "mission", "ground"] as const;
 export type SourceKind = (typeof SOURCE_KINDS)[number];
 
-export const MISSION_END_CAUSES = ["drone_error", "manual", "timeout", "cmd_exec", "return", "link_loss"] as const;
+export const MISSION_END_CAUSES = ["drone_error", "manual", "timeout", "cmd_exec", "return", "link_loss", "sensor"] as const;
 export type MissionEndCause = (typeof MISSION_END_CAUSES)[number];
 
 /** Bounds of one numeric command parameter (JSON Schema keywords). */
@@ -503,6 +503,7 @@ export type CommandStatus = {
   command?: string;
   component?: string;
   reason?: string;
+  detail?: string;
   coords?: {
     lat: number;
     lon: number;
@@ -633,6 +634,13 @@ export interface DroneForgottenEvent {
   source: CommandSource;
 }
 
+/** Redis had lost the live state (restarted empty) and the bridge wrote it again: whoever read the fleet from Redis meanwhile (a websocket snapshot) should read it again. */
+export interface LiveStateRebuiltEvent {
+  event: "LiveStateRebuilt";
+  at_ms: number;
+  drones: number;
+}
+
 export type FleetEvent =
   | RegisteredEvent
   | ReconnectedEvent
@@ -645,7 +653,8 @@ export type FleetEvent =
   | LogLineEvent
   | MissionEndRequestedEvent
   | CriticalBatteryReturnEvent
-  | DroneForgottenEvent;
+  | DroneForgottenEvent
+  | LiveStateRebuiltEvent;
 
 export const DRONE_RECORD_KEYS = ["droneId", "registered", "lastMessage", "telem", "state", "timedOut", "manual", "currentCommand", "queuedCommand", "errors", "warns", "battery", "sensors", "mission", "missionEndRequested", "revision"] as const;
 export type DroneRecordKey = (typeof DRONE_RECORD_KEYS)[number];
