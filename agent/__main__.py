@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 from agent.ros_spin import StopRequest
 
 if TYPE_CHECKING:
+    from agent.auth import AgentAuth
     from agent.config import AgentConfig
     from agent.mavlink.driver import FlightController
 
@@ -72,12 +73,13 @@ def _start(args: argparse.Namespace, stop: StopRequest) -> int:
             level=args.log_level, format="%(asctime)s %(levelname)s %(message)s", stream=sys.stderr
         )
         config = _configure(args)
+        auth = _keys(args.drone_id, config)
         fc = _open(config)
     try:
         with stop.exiting_at_once(f"agent: {args.drone_id}"):
             _connect(args.drone_id, config, fc)
             from agent.node import run
-        return run(args.drone_id, config, fc, stop)
+        return run(args.drone_id, config, fc, auth, stop)
     finally:
         fc.close()
 
@@ -94,6 +96,16 @@ def _configure(args: argparse.Namespace) -> AgentConfig:
         raise StartError(2, str(exc)) from None
     _apply_ros_defaults()
     return config
+
+
+def _keys(drone_id: str, config: AgentConfig) -> AgentAuth:
+    """This drone's key and the ground's public keys, or exit status 2 naming what is missing."""
+    from agent.auth import AgentAuth, AuthError
+
+    try:
+        return AgentAuth.load(drone_id, config.key_file, config.ground_key_file, config.signature_window_ms)
+    except AuthError as exc:
+        raise StartError(2, f"{drone_id}: {exc}") from None
 
 
 def _open(config: AgentConfig) -> FlightController:

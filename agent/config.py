@@ -45,6 +45,9 @@ DEFAULTS: dict[str, Any] = {
     "connectTimeoutS": 10.0,
     "commandTtlMs": 5000,
     "clockToleranceMs": 2000,
+    "keyFile": None,
+    "groundKeyFile": None,
+    "signatureWindowMs": 10000,
 }
 
 CONFIG_SCHEMA: dict[str, Any] = {
@@ -70,6 +73,14 @@ CONFIG_SCHEMA: dict[str, Any] = {
         # (agent/protocol/freshness.py); 0 disables the check (the ground's still applies).
         "commandTtlMs": {"type": "integer", "minimum": 0, "maximum": 600_000},
         "clockToleranceMs": {"type": "integer", "minimum": 0, "maximum": 600_000},
+        # This drone's key file and the ground's public keys (agent/protocol/keystore.py); a
+        # relative path is relative to the configuration file. Without both the agent cannot
+        # sign nor verify, and does not start (docs/deployment.md).
+        "keyFile": {"type": ["string", "null"], "minLength": 1},
+        "groundKeyFile": {"type": ["string", "null"], "minLength": 1},
+        # How far a message's signature stamp may be from this drone's clock (a recorded message
+        # played back later is refused), ms.
+        "signatureWindowMs": {"type": "integer", "minimum": 1000, "maximum": 600_000},
     },
     "additionalProperties": False,
 }
@@ -99,10 +110,14 @@ class AgentConfig:
     connect_timeout_s: float
     command_ttl_ms: int
     clock_tolerance_ms: int
+    key_file: Path | None = None
+    ground_key_file: Path | None = None
+    signature_window_ms: int = 10_000
 
     @classmethod
-    def from_mapping(cls, values: dict[str, Any]) -> AgentConfig:
-        """Build from wire-named keys (already validated and merged with the defaults)."""
+    def from_mapping(cls, values: dict[str, Any], base: Path | None = None) -> AgentConfig:
+        """Build from wire-named keys (already validated and merged with the defaults); relative
+        paths are taken relative to ``base``."""
         return cls(
             port=values["port"],
             telemetry_topic=values["telemetryTopic"],
@@ -120,13 +135,23 @@ class AgentConfig:
             connect_timeout_s=float(values["connectTimeoutS"]),
             command_ttl_ms=int(values["commandTtlMs"]),
             clock_tolerance_ms=int(values["clockToleranceMs"]),
+            key_file=_path(values["keyFile"], base),
+            ground_key_file=_path(values["groundKeyFile"], base),
+            signature_window_ms=int(values["signatureWindowMs"]),
         )
 
 
 _VALIDATOR = Draft202012Validator(CONFIG_SCHEMA)
 
 
-def validate_config(values: Any, source: str = "configuration") -> AgentConfig:
+def _path(value: str | None, base: Path | None) -> Path | None:
+    if value is None:
+        return None
+    path = Path(value)
+    return path if base is None or path.is_absolute() else base / path
+
+
+def validate_config(values: Any, source: str = "configuration", base: Path | None = None) -> AgentConfig:
     """Merge ``values`` over the defaults and validate; raises :class:`ConfigError`."""
     if values is None:
         values = {}
@@ -145,7 +170,7 @@ def validate_config(values: Any, source: str = "configuration") -> AgentConfig:
             )
         key = ".".join(str(p) for p in error.absolute_path) or "?"
         raise ConfigError(f"{source}: key {key}: {error.message}")
-    return AgentConfig.from_mapping({**DEFAULTS, **values})
+    return AgentConfig.from_mapping({**DEFAULTS, **values}, base)
 
 
 def load_config(path: str | Path | None) -> AgentConfig:
@@ -154,4 +179,4 @@ def load_config(path: str | Path | None) -> AgentConfig:
         return validate_config({})
     source = str(path)
     values = read_yaml(path, ConfigError)
-    return validate_config(values, source)
+    return validate_config(values, source, Path(path).resolve().parent)

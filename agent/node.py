@@ -8,6 +8,7 @@ publishes statuses. All messages are ``std_msgs/String`` carrying JSON.
 
 from __future__ import annotations
 
+import json
 import logging
 import re
 from typing import Any
@@ -17,6 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
+from agent.auth import AgentAuth
 from agent.config import AgentConfig
 from agent.control import CommandCore, CommandWorker
 from agent.mavlink.driver import FlightController
@@ -41,13 +43,14 @@ def node_name(drone_id: str) -> str:
 class AgentNode(Node):
     """One drone's agent node."""
 
-    def __init__(self, drone_id: str, config: AgentConfig, fc: FlightController):
+    def __init__(self, drone_id: str, config: AgentConfig, fc: FlightController, auth: AgentAuth):
         super().__init__(node_name(drone_id))
         self.drone_id = drone_id
         self.fc = fc
+        self.auth = auth
         self._status_pub = self.create_publisher(String, config.status_topic, RELIABLE_QOS)
         self._telemetry_pub = self.create_publisher(String, config.telemetry_topic, TELEMETRY_QOS)
-        self.core = CommandCore(drone_id, config, fc, self._publish_status)
+        self.core = CommandCore(drone_id, config, fc, self._publish_status, counters=auth.counters)
         self.worker = CommandWorker(self.core)
         self.create_subscription(String, config.command_topic, self._on_command, RELIABLE_QOS)
         self.create_subscription(String, config.heartbeat_topic, self._on_heartbeat, TELEMETRY_QOS)
@@ -57,13 +60,18 @@ class AgentNode(Node):
         self.worker.start()
 
     def _on_command(self, msg: String) -> None:
-        self.worker.submit("command", msg.data)
+        # Verified here, before anything reads it, so that no flood of forgeries fills the queue.
+        body = self.auth.open("command", msg.data)
+        if body is not None:
+            self.worker.submit("command", body)
 
     def _on_heartbeat(self, msg: String) -> None:
-        self.worker.submit("heartbeat", msg.data)
+        body = self.auth.open("heartbeat", msg.data)
+        if body is not None:
+            self.worker.submit("heartbeat", body)
 
     def _publish_status(self, message: dict[str, Any]) -> None:
-        self._status_pub.publish(String(data=encode(message)))
+        self._status_pub.publish(String(data=self.auth.seal("status", encode(message))))
 
     def _publish_telemetry(self) -> None:
         try:
@@ -76,7 +84,7 @@ class AgentNode(Node):
                     self._no_position_logged = True
                 return
             self._no_position_logged = False
-            self._telemetry_pub.publish(String(data=encode(message)))
+            self._telemetry_pub.publish(String(data=self.auth.seal("telemetry", encode(message))))
         except Exception:  # a bad snapshot must not stop the timer for good
             self.core.counters["errors"] += 1
             log.exception("%s - Telemetry failed", self.drone_id)
@@ -94,11 +102,11 @@ class AgentNode(Node):
         super().destroy_node()
 
 
-def run(drone_id: str, config: AgentConfig, fc: FlightController, stop: StopRequest) -> int:
+def run(drone_id: str, config: AgentConfig, fc: FlightController, auth: AgentAuth, stop: StopRequest) -> int:
     """Spin the node until ``stop`` is set (SIGINT or SIGTERM, handled by the caller since before
     start-up), then stop it in the order of :mod:`agent.ros_spin`."""
     init_ros()
-    node = AgentNode(drone_id, config, fc)
+    node = AgentNode(drone_id, config, fc, auth)
     executor = _make_executor()
     executor.add_node(node)
     log.info(
@@ -112,7 +120,7 @@ def run(drone_id: str, config: AgentConfig, fc: FlightController, stop: StopRequ
     try:
         spin_until_stopped(executor, stop)
     finally:
-        log.info("%s - Agent stopping", drone_id)
+        log.info("%s - Agent stopping: %s", drone_id, json.dumps(dict(sorted(auth.counters.items()))))
         shut_down(executor, node)
     return 0
 

@@ -2,7 +2,8 @@
 
 Its private :class:`rclpy.Context` means it never clashes with another helper's ``rclpy.init()`` in
 the same pytest process. It joins this run's ROS_DOMAIN_ID (exported by the root conftest), records
-every message of the topics it subscribes to and publishes raw JSON strings.
+every message of the topics it subscribes to (the body of each envelope: it reads, it never
+acts, so it does not check them) and publishes raw strings.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import threading
 import time
 from collections.abc import Callable
 from typing import Any
+
+from agent.protocol.signing import body_of
 
 _ids = itertools.count(1)
 
@@ -50,7 +53,7 @@ class RosProbe:
 
         def record(msg: Any) -> None:
             with self._lock:
-                store.append(json.loads(msg.data))
+                store.append(json.loads(body_of(msg.data)))
 
         self.node.create_subscription(self._string, topic, record, 100)
         return store

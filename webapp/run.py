@@ -253,12 +253,24 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def parse_fleet_args(argv: list[str]) -> argparse.Namespace:
-    """The launcher's options, as ``python -m agent.launch`` takes them."""
+    """The launcher's options, as ``python -m agent.launch`` takes them; the fleet's keys go to
+    the bridge's keystore unless ``--keystore`` says otherwise, so the ground knows its drones."""
     parser = argparse.ArgumentParser(prog="./fleetdeck run", description="the simulated fleet")
     add_fleet_arguments(parser)
     args = parser.parse_args(argv)
     check_fleet_arguments(parser, args)
+    if args.keystore is None:
+        args.keystore = ground_keystore()
     return args
+
+
+def ground_keystore() -> Path:
+    """The bridge's keystore (``FLEETDECK_KEYSTORE``, by default ``keys`` in ``FLEETDECK_VAR_DIR``
+    as webapp/settings.py resolves them), exported so that the bridge reads this very one."""
+    var_dir = Path(os.environ.get("FLEETDECK_VAR_DIR") or ROOT / "var")
+    keystore = Path(os.environ.get("FLEETDECK_KEYSTORE") or var_dir / "keys").resolve()
+    os.environ["FLEETDECK_KEYSTORE"] = str(keystore)
+    return keystore
 
 
 def serve(args: argparse.Namespace, fleet: PreparedFleet | None, text: str, stop: StopRequest) -> int:

@@ -71,6 +71,8 @@ class CommandCore:
         fc: FlightController,
         publish: Publish,
         clock: Callable[[], float] = time.monotonic,
+        *,
+        counters: Counter[str] | None = None,
     ):
         self.drone_id = drone_id
         self.config = config
@@ -78,8 +80,9 @@ class CommandCore:
         self._publish = publish
         self._clock = clock
         self.link = GroundLink(config.link_loss_timeout_s, clock)
-        #: Debug counters: dropped messages, errors (read by tests and logs).
-        self.counters: Counter[str] = Counter()
+        #: Debug counters: dropped messages, errors (read by tests and logs); shared with the
+        #: envelope checks (agent/auth.py) that run before a message gets here.
+        self.counters: Counter[str] = Counter() if counters is None else counters
         self.running: Tracked | None = None
         self.queued: c.Command | None = None
         self._prev: VehicleState | None = None
@@ -98,7 +101,8 @@ class CommandCore:
     # ------------------------------------------------------------------ inputs
 
     def handle_raw_command(self, raw: str | bytes) -> None:
-        """One message from the command topic: filter, validate, execute."""
+        """The body of a verified message from the command topic (agent/auth.py: the ground
+        signed it, so it proves the ground is there): filter, validate, execute."""
         self._ground_heard()
         if len(raw) > MAX_MESSAGE_BYTES:
             self.counters["unreadable_command"] += 1
@@ -153,7 +157,7 @@ class CommandCore:
         self._emit(command_status(self.drone_id, name, "failure", _echo_cmd_id(obj), reason=str(exc)))
 
     def handle_raw_heartbeat(self, raw: str | bytes) -> None:
-        """One message from the ground heartbeat topic."""
+        """The body of a verified message from the ground heartbeat topic."""
         try:
             decode("heartbeat", raw)
         except ProtocolError as exc:

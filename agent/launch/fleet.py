@@ -4,7 +4,7 @@ plan, the files it writes and the processes it starts, shared by ``python -m age
 
 Two steps, so that each can grow on its own: :func:`prepare_fleet` is everything done before a
 process starts (the plan with its ports, the configuration files of the simulator, the agents and
-the sensors: where anything a drone needs, such as its keys, is provisioned); :func:`start_fleet`
+the sensors, and each drone's key in the keystore: the ground knows a drone by its key); :func:`start_fleet`
 starts the simulator, waits until it listens, and only then starts the agents and sensors.
 """
 
@@ -16,9 +16,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from agent.launch.plan import FleetPlan, WrittenConfigs, plan_default, plan_from_file, write_configs
+from agent.launch.plan import (
+    FleetPlan,
+    LaunchError,
+    WrittenConfigs,
+    plan_default,
+    plan_from_file,
+    write_configs,
+)
 from agent.launch.ports import PortChoice, choose_ports
 from agent.launch.supervisor import Child, Stop, Supervisor
+from agent.protocol.keystore import KeyFileError, Keystore
 from agent.sim.config import MAX_READY_AFTER_S
 
 #: Shutdown order: sensors and agents before the simulator they are connected to.
@@ -66,6 +74,13 @@ def add_fleet_arguments(parser: argparse.ArgumentParser) -> None:
         f"{DEFAULT_READY_AFTER_S:g}; the firmware takes 35-40)",
     )
     parser.add_argument("--workdir", type=Path, help="where to write the generated configs (default: temp)")
+    parser.add_argument(
+        "--keystore",
+        type=Path,
+        help="keystore of the ground's keys and the drones' (agent/protocol/keystore.py), created as "
+        "needed; give the bridge's (FLEETDECK_KEYSTORE) for it to know this fleet (default: "
+        "WORKDIR/keys, a keystore of its own)",
+    )
     parser.add_argument("--grace", type=float, default=10.0, help="seconds a child gets to stop (default 10)")
 
 
@@ -110,7 +125,12 @@ def prepare_fleet(args: argparse.Namespace, workdir: Path) -> PreparedFleet:
     """Plan the fleet and write its files; raises :class:`LaunchError` before anything runs."""
     plan, ports = make_plan(args)
     workdir = workdir.resolve()  # the children may run from another directory
-    return PreparedFleet(plan, ports, write_configs(plan, workdir, args.sensor), workdir, args)
+    keystore = Keystore((args.keystore or workdir / "keys").resolve())
+    try:
+        configs = write_configs(plan, workdir, args.sensor, keystore)
+    except KeyFileError as exc:
+        raise LaunchError(f"--keystore: {exc}") from None
+    return PreparedFleet(plan, ports, configs, workdir, args)
 
 
 def simulator_child(fleet: PreparedFleet) -> Child:

@@ -19,6 +19,7 @@ import yaml
 from agent.config import ConfigError as AgentConfigError
 from agent.config import validate_config
 from agent.geo import destination
+from agent.protocol.keystore import Keystore
 from agent.protocol.schemas import DRONE_ID_PATTERN
 from agent.sim.config import AUTOPILOTS, default_spawn, parse_vehicle
 from agent.sim.config import ConfigError as SimConfigError
@@ -251,17 +252,26 @@ class WrittenConfigs:
     sensors: dict[str, Path]
 
 
-def write_configs(plan: FleetPlan, workdir: Path, sensors: bool) -> WrittenConfigs:
-    """Write the simulator's fleet file, one agent file per drone and, when asked, one sensor file."""
+def write_configs(plan: FleetPlan, workdir: Path, sensors: bool, keystore: Keystore) -> WrittenConfigs:
+    """Write the simulator's fleet file, one agent file per drone and, when asked, one sensor file;
+    a drone whose fleet entry names no ``keyFile`` gets its key from ``keystore`` (created there
+    when it has none yet), and every agent the ground's public keys."""
     workdir.mkdir(parents=True, exist_ok=True)
+    keystore.ensure_ground_key()
     simulator = workdir / "simulator.yml"
     simulator.write_text(yaml.safe_dump([{"simulator": d.simulator} for d in plan.drones], sort_keys=False))
     agents: dict[str, Path] = {}
     sensor_files: dict[str, Path] = {}
     for drone in plan.drones:
+        agent_config = dict(drone.agent_config)
+        if "keyFile" not in agent_config:
+            keystore.ensure_drone_key(drone.drone_id)
+            agent_config["keyFile"] = str(keystore.drone_key(drone.drone_id))
+        agent_config.setdefault("groundKeyFile", str(keystore.ground_pub))
         agents[drone.drone_id] = workdir / f"{drone.drone_id}.agent.yml"
-        agents[drone.drone_id].write_text(yaml.safe_dump(drone.agent_config, sort_keys=False))
+        agents[drone.drone_id].write_text(yaml.safe_dump(agent_config, sort_keys=False))
         if sensors:
+            sensor = {**sensor_config(drone), "keyFile": agent_config["keyFile"]}
             sensor_files[drone.drone_id] = workdir / f"{drone.drone_id}.sensor.yml"
-            sensor_files[drone.drone_id].write_text(yaml.safe_dump(sensor_config(drone), sort_keys=False))
+            sensor_files[drone.drone_id].write_text(yaml.safe_dump(sensor, sort_keys=False))
     return WrittenConfigs(simulator, agents, sensor_files)

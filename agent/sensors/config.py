@@ -28,6 +28,7 @@ DEFAULTS: dict[str, Any] = {
     "rate": 200,
     "environmentTemp": 20.0,
     "heatSources": [],
+    "keyFile": None,
 }
 
 CONFIG_SCHEMA: dict[str, Any] = {
@@ -38,6 +39,9 @@ CONFIG_SCHEMA: dict[str, Any] = {
         "sensorTopic": _TOPIC,
         "rate": {"type": "integer", "minimum": 10, "maximum": 60_000},
         "environmentTemp": _TEMPERATURE,
+        # The drone's key file (agent/protocol/keystore.py), relative to this file: the sensor
+        # signs its readings with it and checks the drone's telemetry against it.
+        "keyFile": {"type": ["string", "null"], "minLength": 1},
         "heatSources": {
             "type": "array",
             "items": {
@@ -78,6 +82,7 @@ class SensorConfig:
     rate_ms: int
     environment_c: float
     heat_sources: tuple[HeatSource, ...]
+    key_file: Path | None = None
 
 
 def _check_finite(value: Any, path: str, source: str) -> None:
@@ -91,7 +96,9 @@ def _check_finite(value: Any, path: str, source: str) -> None:
             _check_finite(item, f"{path}.{i}", source)
 
 
-def validate_sensor_config(values: Any, source: str = "configuration") -> SensorConfig:
+def validate_sensor_config(
+    values: Any, source: str = "configuration", base: Path | None = None
+) -> SensorConfig:
     """Merge ``values`` over the defaults and validate; raises :class:`SensorConfigError`."""
     if not isinstance(values, dict):
         raise SensorConfigError(f"{source}: must be a mapping of keys to values, not {type(values).__name__}")
@@ -125,6 +132,7 @@ def validate_sensor_config(values: Any, source: str = "configuration") -> Sensor
             )
             for s in merged["heatSources"]
         ),
+        key_file=None if merged["keyFile"] is None else (base or Path()) / merged["keyFile"],
     )
 
 
@@ -132,4 +140,4 @@ def load_sensor_config(path: str | Path) -> SensorConfig:
     """Read and validate a YAML file."""
     source = str(path)
     values = read_yaml(path, SensorConfigError)
-    return validate_sensor_config(values, source)
+    return validate_sensor_config(values, source, Path(path).resolve().parent)

@@ -4,7 +4,8 @@
 every ``rate`` ms, the temperature at its last known position on the sensor topic as
 ``{droneId, type: "temperature", value, timestamp}``. Until the drone has reported a position there
 is nothing to measure, so nothing is published. Telemetry of other drones is ignored; malformed
-telemetry is dropped with a log line and never stops the node.
+telemetry is dropped with a log line and never stops the node. Readings are signed with the
+drone's key, and only telemetry signed with it is followed (agent/auth.py).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
+from agent.auth import AgentAuth, AuthError, load_drone_keys
 from agent.protocol import ProtocolError, encode, loads, now_ms, validate
 from agent.ros_env import apply_defaults
 from agent.ros_spin import StopRequest, init_ros, shut_down, spin_until_stopped
@@ -27,6 +29,8 @@ if TYPE_CHECKING:
 SENSOR_TYPE = "temperature"
 #: Readings are rounded: a simulated sensor with 15 significant digits would be a lie.
 DECIMALS = 2
+#: How far the drone's telemetry may be stamped from this node's clock (the same host's).
+SIGNATURE_WINDOW_MS = 10_000
 
 
 def reading(config: SensorConfig, lat_deg: float, lon_deg: float, timestamp_ms: int) -> dict[str, Any]:
@@ -51,7 +55,7 @@ def position_from_telemetry(raw: str, drone_id: str) -> tuple[float, float] | No
     return float(position["lat"]), float(position["lon"])
 
 
-def _build_node(config: SensorConfig) -> Node:
+def _build_node(config: SensorConfig, auth: AgentAuth) -> Node:
     """Create the rclpy node; imported lazily so config errors never pay for ROS start-up."""
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -79,8 +83,11 @@ def _build_node(config: SensorConfig) -> Node:
             )
 
         def _on_telemetry(self, msg: String) -> None:
+            body = auth.open("telemetry", msg.data)
+            if body is None:
+                return  # another drone's, or forged: counted and logged by auth
             try:
-                position = position_from_telemetry(msg.data, config.drone_id)
+                position = position_from_telemetry(body, config.drone_id)
             except ProtocolError as exc:
                 self._dropped += 1
                 self.get_logger().warning(
@@ -95,7 +102,7 @@ def _build_node(config: SensorConfig) -> Node:
                 return
             lat, lon = self._position
             out = String()
-            out.data = encode(reading(config, lat, lon, now_ms()))
+            out.data = auth.seal(f"sensor.{SENSOR_TYPE}", encode(reading(config, lat, lon, now_ms())))
             self._publisher.publish(out)
 
     return TemperatureSensor()
@@ -111,7 +118,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         config = load_sensor_config(args.config)
-    except SensorConfigError as exc:
+        if config.key_file is None:
+            raise SensorConfigError(f"{args.config}: key keyFile is required: readings are signed")
+        auth = AgentAuth(
+            config.drone_id, load_drone_keys(config.drone_id, config.key_file), [], SIGNATURE_WINDOW_MS
+        )
+    except (SensorConfigError, AuthError) as exc:
         sys.stderr.write(f"temperature sensor: {exc}\n")
         return 2
 
@@ -120,7 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with stop.exiting_at_once("temperature sensor"):  # nothing to wind down while importing rclpy
             from rclpy.executors import SingleThreadedExecutor
         init_ros()
-        node = _build_node(config)
+        node = _build_node(config, auth)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:

@@ -18,11 +18,13 @@ from agent.protocol import schemas
 from fleet.bridge.intake import Dropped
 
 _HEADER = 4
+#: The envelope line (agent/protocol/signing.py) comes on top of a body of ``MAX_MESSAGE_BYTES``.
+MAX_DATA_BYTES = schemas.MAX_MESSAGE_BYTES + 512
 _ORDER = {b"\x00\x01": "little", b"\x00\x00": "big"}
 
 
-def string_of(payload: bytes) -> str:
-    """The ``data`` of a CDR-serialized ``std_msgs/String``, or :class:`Dropped`."""
+def data_of(payload: bytes) -> bytes:
+    """The bytes of the ``data`` of a CDR-serialized ``std_msgs/String``, or :class:`Dropped`."""
     order = _ORDER.get(payload[:2])
     if order is None or len(payload) < _HEADER + 4:
         raise Dropped("malformed_cdr", f"not a serialized std_msgs/String: {payload[:16]!r}")
@@ -30,9 +32,21 @@ def string_of(payload: bytes) -> str:
     start = _HEADER + 4
     if size < 1 or start + size > len(payload) or payload[start + size - 1] != 0:
         raise Dropped("malformed_cdr", f"string length {size} does not fit a {len(payload)}-byte payload")
-    if size - 1 > schemas.MAX_MESSAGE_BYTES:
-        raise Dropped("oversized", f"{size - 1} bytes exceeds the {schemas.MAX_MESSAGE_BYTES}-byte limit")
+    if size - 1 > MAX_DATA_BYTES:
+        raise Dropped("oversized", f"{size - 1} bytes exceeds the {MAX_DATA_BYTES}-byte limit")
+    return payload[start : start + size - 1]
+
+
+def text_of(data: bytes) -> str:
+    """``data`` as text, or :class:`Dropped`: UTF-8 only, at most ``MAX_MESSAGE_BYTES``."""
+    if len(data) > schemas.MAX_MESSAGE_BYTES:
+        raise Dropped("oversized", f"{len(data)} bytes exceeds the {schemas.MAX_MESSAGE_BYTES}-byte limit")
     try:
-        return payload[start : start + size - 1].decode()
+        return data.decode()
     except UnicodeDecodeError as exc:
         raise Dropped("encoding", f"not UTF-8: {exc}") from None
+
+
+def string_of(payload: bytes) -> str:
+    """The ``data`` of a CDR-serialized ``std_msgs/String`` as text, or :class:`Dropped`."""
+    return text_of(data_of(payload))

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 from django.conf import settings as django_settings
 from django.core.exceptions import ImproperlyConfigured
@@ -24,6 +25,9 @@ DEFAULT_MISSION_END_HOOK = "fleet.bridge.hooks.log_mission_end"
 class BridgeConfig:
     fleet: FleetSettings
     redis_url: str
+    #: The keystore directory (agent/protocol/keystore.py): the ground's signing key, created at
+    #: the first start, and one key file per known drone.
+    keystore: Path
     #: Dotted path of ``hook(event: MissionEndRequested) -> None``, called for every request to end
     #: a mission (the mission side of a later issue plugs in here); runs on its own thread.
     mission_end_hook: str = DEFAULT_MISSION_END_HOOK
@@ -51,6 +55,7 @@ class BridgeConfig:
         env = dict(os.environ if environ is None else environ)
         for name in (
             "FLEETDECK_MISSION_END_HOOK",
+            "FLEETDECK_KEYSTORE",
             "FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS",
             "FLEETDECK_BRIDGE_DB_FLUSH_MS",
             "FLEETDECK_BRIDGE_TELEMETRY_DEPTH",
@@ -68,6 +73,7 @@ class BridgeConfig:
         return cls(
             fleet=fleet,
             redis_url=django_settings.REDIS_URL,
+            keystore=Path(env_str("FLEETDECK_KEYSTORE", str(Path(django_settings.VAR_DIR) / "keys"), env)),
             mission_end_hook=env_str("FLEETDECK_MISSION_END_HOOK", DEFAULT_MISSION_END_HOOK, env),
             history_interval_ms=env_int("FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS", 1000, env, minimum=0),
             db_flush_ms=env_int("FLEETDECK_BRIDGE_DB_FLUSH_MS", 1000, env, minimum=10),

@@ -1,12 +1,14 @@
-"""Thread-safe counters flushed to ``fd:bridge:counters``, and a log that a flood cannot flood."""
+"""Thread-safe counters flushed to ``fd:bridge:counters``, and a log that a flood cannot flood
+(:class:`~agent.ratelog.RateLimitedLog`, shared with the agent)."""
 
 from __future__ import annotations
 
-import logging
 import threading
-import time
 from collections import Counter
-from collections.abc import Callable
+
+from agent.ratelog import RateLimitedLog
+
+__all__ = ["Counters", "RateLimitedLog"]
 
 
 class Counters:
@@ -31,37 +33,3 @@ class Counters:
     def totals(self) -> dict[str, int]:
         with self._lock:
             return dict(self._totals)
-
-
-class RateLimitedLog:
-    """Logs the first occurrence of each key, then at most one line per ``interval_s`` saying
-    how many were suppressed, so garbage at 5,000 msg/s costs a line every few seconds."""
-
-    def __init__(
-        self,
-        logger: logging.Logger,
-        interval_s: float = 5.0,
-        clock: Callable[[], float] = time.monotonic,
-    ):
-        self._logger = logger
-        self._interval = interval_s
-        self._clock = clock
-        self._lock = threading.Lock()
-        self._last: dict[str, float] = {}
-        self._suppressed: Counter[str] = Counter()
-
-    def log(self, level: int, key: str, message: str, *, exc_info: bool = False) -> bool:
-        """Log ``message`` unless ``key`` was logged less than ``interval_s`` ago; returns whether
-        it was logged."""
-        now = self._clock()
-        with self._lock:
-            last = self._last.get(key)
-            if last is not None and now - last < self._interval:
-                self._suppressed[key] += 1
-                return False
-            self._last[key] = now
-            suppressed = self._suppressed.pop(key, 0)
-        if suppressed:
-            message = f"{message} ({suppressed} similar messages suppressed)"
-        self._logger.log(level, "%s", message, exc_info=exc_info)
-        return True

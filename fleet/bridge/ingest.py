@@ -21,7 +21,9 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from agent.protocol import codec, freshness, schemas
+from agent.protocol.signing import Refused
 from fleet.bridge import cdr, intake, keys
+from fleet.bridge.auth import BridgeAuth
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.db_writer import DbWriter, ms_to_datetime
 from fleet.bridge.hooks import HookRunner
@@ -54,6 +56,8 @@ _WAKE = ("wake",)
 #: waiter has long timed out, ``FLEETDECK_CMD_WAIT_MAX_S`` is 60 s).
 MAX_WAITED = 10_000
 _DRONE_ID = re.compile(schemas.DRONE_ID_PATTERN)
+#: How often the keystore is checked for rotated or revoked drone keys.
+KEY_REFRESH_S = 5.0
 
 
 def _command_name(message: Any) -> tuple[str, str] | None:
@@ -93,6 +97,7 @@ class Ingest:
         hooks: HookRunner,
         counters: Counters,
         *,
+        auth: BridgeAuth,
         publish_command: Callable[[str], None],
         history_interval_ms: int = 1000,
         max_backlog: int = 200_000,
@@ -102,6 +107,8 @@ class Ingest:
         self._db = db_writer
         self._hooks = hooks
         self._counters = counters
+        self._auth = auth
+        self._keys_checked = time.monotonic()
         self._publish_command = publish_command
         self._history_interval = history_interval_ms
         self._max_backlog = max_backlog
@@ -209,13 +216,27 @@ class Ingest:
         )
 
     def _decode(self, kind: str, payload: bytes) -> tuple[str, dict[str, Any]] | None:
-        """The text and the validated message of a payload, or None when it is dropped."""
+        """The body and the validated message of a payload, or None when it is dropped: its
+        envelope is verified first (agent/protocol/signing.py), nothing of it is read before."""
         try:
-            raw = cdr.string_of(payload)
-            return raw, intake.decode(kind, raw)
-        except intake.Dropped as exc:
-            self._drop(kind, exc.reason, exc.detail[:300], exc.drone_id)
+            opened = self._auth.open(kind, cdr.data_of(payload))
+        except Refused as exc:
+            self._drop(kind, exc.reason, exc.detail[:300], exc.key_id)
             return None
+        except intake.Dropped as exc:
+            self._drop(kind, exc.reason, exc.detail[:300])
+            return None
+        try:
+            raw = cdr.text_of(opened.body)
+            msg = intake.decode(kind, raw)
+            self._auth.accepted(opened, msg["droneId"])
+        except intake.Dropped as exc:
+            self._drop(kind, exc.reason, exc.detail[:300], exc.drone_id or opened.key.owner)
+            return None
+        except Refused as exc:
+            self._drop(kind, exc.reason, exc.detail[:300], opened.key.owner)
+            return None
+        return raw, msg
 
     def _apply(
         self, kind: str, msg: dict[str, Any], apply: Callable[[dict[str, Any]], list[Event]]
@@ -271,6 +292,9 @@ class Ingest:
     # -- the ground's own work -------------------------------------------------------------------
 
     def _on_tick(self) -> None:
+        if time.monotonic() - self._keys_checked >= KEY_REFRESH_S:
+            self._keys_checked = time.monotonic()
+            self._auth.keyring.refresh()
         events = self.updater.tick()
         self._after(list(self.updater.drones), events, ("ground", "monitor", None))
 
@@ -315,10 +339,15 @@ class Ingest:
             ttl_ms=self.updater.settings.command_ttl_ms,
             tolerance_ms=GROUND_CLOCK_TOLERANCE_MS,
         )
-        if stale is not None:
-            self._drop("command", stale.reason, f"{message.get('cmdId')}: {stale.detail}", drone_id)
-            self._fail_command(message, stale.reason, stale.detail)
-            events = self.updater.refuse_command(message, source, stale.reason, stale.detail)
+        refusal = None if stale is None else (stale.reason, stale.detail)
+        sealed = self._auth.seal_command(drone_id, codec.encode(message))
+        if refusal is None and sealed is None and drone_id in self.updater.drones:
+            refusal = ("no_key", "the keystore holds no key of this drone (any more)")
+        if refusal is not None:
+            reason, detail = refusal
+            self._drop("command", reason, f"{message.get('cmdId')}: {detail}", drone_id)
+            self._fail_command(message, reason, detail)
+            events = self.updater.refuse_command(message, source, reason, detail)
             self._after((), events, origin)
             return
         try:
@@ -327,7 +356,8 @@ class Ingest:
             self._drop("command", exc.code, exc.detail, drone_id)
             self._fail_command(message, exc.detail)
             return
-        self._publish_command(codec.encode(message))
+        assert sealed is not None  # a drone the updater knows has a key, checked above
+        self._publish_command(sealed)
         self._counters.incr("sent.command")
         self._after((drone_id,), events, origin)
 

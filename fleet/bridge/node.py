@@ -19,6 +19,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from agent.protocol import codec
+from agent.protocol.signing import Signer
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.ingest import Ingest
 from fleet.domain.settings import FleetSettings
@@ -36,6 +37,7 @@ class BridgeNode(Node):
         settings: FleetSettings,
         ingest: Ingest,
         counters: Counters,
+        heartbeat_signers: list[Signer],
         *,
         telemetry_depth: int,
         status_depth: int,
@@ -43,6 +45,7 @@ class BridgeNode(Node):
     ):
         super().__init__(settings.node_name, context=context)
         self._counters = counters
+        self._heartbeat_signers = heartbeat_signers
         self._lost_log = RateLimitedLog(log)
         self._cmd_pub = self.create_publisher(String, settings.cmd_topic, _qos(100))
         # The agents' heartbeat subscription is reliable (depth 10); a reliable writer matches it.
@@ -81,8 +84,12 @@ class BridgeNode(Node):
         return on_lost
 
     def publish_command(self, payload: str) -> None:
+        """Publish a command already sealed for its drone (fleet/bridge/auth.py)."""
         self._cmd_pub.publish(String(data=payload))
 
     def publish_heartbeat(self) -> None:
-        body = {"source": self._source, "timestamp": codec.now_ms()}
-        self._heartbeat_pub.publish(String(data=json.dumps(body)))
+        """One heartbeat per ground key, each signed by it: while the ground key is rotated, every
+        drone hears one signed by a key it holds."""
+        body = json.dumps({"source": self._source, "timestamp": codec.now_ms()})
+        for signer in self._heartbeat_signers:
+            self._heartbeat_pub.publish(String(data=signer.seal("heartbeat", body)))

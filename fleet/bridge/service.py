@@ -10,8 +10,10 @@ from typing import Any
 
 import redis
 
+from agent.protocol.keystore import KeyFileError, Keystore
 from agent.ros_spin import STOP_SIGNALS, init_ros, shut_down, spin_until_stopped
 from fleet.bridge import keys
+from fleet.bridge.auth import BridgeAuth
 from fleet.bridge.config import BridgeConfig
 from fleet.bridge.counters import Counters
 from fleet.bridge.db_writer import DbWriter
@@ -88,6 +90,10 @@ class Bridge:
         except redis.RedisError as exc:
             raise BridgeStartError(f"cannot reach Redis at {cfg.redis_url}: {exc}") from None
         hook = load_hook(cfg.mission_end_hook)
+        try:
+            auth = BridgeAuth(Keystore(cfg.keystore), fleet.max_clock_skew_ms)
+        except KeyFileError as exc:
+            raise BridgeStartError(f"cannot use the keystore {cfg.keystore}: {exc}") from None
         before = set(threading.enumerate())
         self._watch.install()
 
@@ -101,6 +107,7 @@ class Bridge:
             self.db_writer,
             self.hooks,
             self.counters,
+            auth=auth,
             publish_command=self._publish_command,
             history_interval_ms=cfg.history_interval_ms,
             max_backlog=cfg.max_backlog,
@@ -115,6 +122,7 @@ class Bridge:
             fleet,
             self.ingest,
             self.counters,
+            auth.heartbeat_signers,
             telemetry_depth=cfg.telemetry_depth,
             status_depth=cfg.status_depth,
             context=self._context,
@@ -141,10 +149,11 @@ class Bridge:
         self._watch.watch(set(threading.enumerate()) - before)
         self._started = True
         log.info(
-            "Bridge %r running: %d drone(s) restored; telemetry on %s, statuses on %s, sensors on %s, "
-            "commands on %s, heartbeat on %s every %d ms",
+            "Bridge %r running: %d drone(s) restored, keys in %s; telemetry on %s, statuses on %s, "
+            "sensors on %s, commands on %s, heartbeat on %s every %d ms",
             fleet.node_name,
             len(records),
+            cfg.keystore,
             fleet.telem_topic,
             fleet.status_topic,
             fleet.sensors_topic,

@@ -17,9 +17,14 @@ from typing import Any
 
 import redis
 
+from agent.protocol.signing import body_of
 from fleet.bridge import keys
 from tests.ros_probe import wait_until as wait_for
 from tests.support.fleet import ROOT, ManagedProcess
+from tests.support.keys import drone_signer, run_keystore
+
+#: The envelope stream of each topic kind (agent/protocol/signing.py).
+STREAMS = {"telem": "telemetry", "status": "status", "sensors": "sensor"}
 
 
 def unique_topics() -> dict[str, str]:
@@ -67,6 +72,7 @@ class BridgeProcess(ManagedProcess):
             "FLEETDECK_TOPIC_HEARTBEAT": topics["heartbeat"],
             "FLEETDECK_MISSION_END_HOOK": "fleet.tests.hooks.record_in_redis",
             "FLEETDECK_BRIDGE_DB_FLUSH_MS": "100",
+            "FLEETDECK_KEYSTORE": str(run_keystore().root),
             **env,
         }
         super().__init__(f"bridge-{uuid.uuid4().hex[:6]}", [sys.executable, *argv], variables)
@@ -76,6 +82,14 @@ class BridgeProcess(ManagedProcess):
         if self.proc.poll() is not None:
             raise AssertionError(f"bridge exited with {self.proc.returncode}:\n{self.output()}")
         return bool(self.redis.exists(keys.ALIVE))
+
+
+def _named_drone(data: str) -> str | None:
+    try:
+        named = json.loads(data).get("droneId")
+    except (ValueError, AttributeError):
+        return None
+    return named if isinstance(named, str) and 0 < len(named) <= 64 else None
 
 
 class DroneNode:
@@ -99,7 +113,9 @@ class DroneNode:
         }
         self._lock = threading.Lock()
         self.commands: list[dict[str, Any]] = []
+        #: The heartbeats' bodies, and as published (signed).
         self.heartbeats: list[str] = []
+        self.heartbeat_envelopes: list[str] = []
         self.on_command: Callable[[dict[str, Any]], None] | None = None
         self.node.create_subscription(String, topics["cmd"], self._command, qos)
         self.node.create_subscription(String, topics["heartbeat"], self._heartbeat, qos)
@@ -114,7 +130,7 @@ class DroneNode:
             self._executor.spin_once(timeout_sec=0.05)
 
     def _command(self, msg: Any) -> None:
-        command = json.loads(msg.data)
+        command = json.loads(body_of(msg.data))
         with self._lock:
             self.commands.append(command)
         if self.on_command is not None:
@@ -122,7 +138,8 @@ class DroneNode:
 
     def _heartbeat(self, msg: Any) -> None:
         with self._lock:
-            self.heartbeats.append(msg.data)
+            self.heartbeat_envelopes.append(msg.data)
+            self.heartbeats.append(body_of(msg.data))
 
     def wait_matched(self, timeout_s: float = 30) -> None:
         """Until the bridge subscribes to every topic: DDS drops what is published before."""
@@ -132,13 +149,23 @@ class DroneNode:
             "bridge subscriptions",
         )
 
-    def publish(self, kind: str, message: dict[str, Any] | str | bytes) -> None:
-        """A message, its JSON text, or (bytes) an already serialized ``String`` as a foreign
-        publisher could send it: rclpy publishes bytes as they are."""
+    def publish(
+        self, kind: str, message: dict[str, Any] | str | bytes, *, drone_id: str | None = None
+    ) -> None:
+        """A message or its JSON text, signed as ``drone_id`` signs (by default the drone the
+        message names, else ``probe01``; a key is provisioned for it first), or (bytes) an
+        already serialized ``String`` as a foreign publisher could send it: rclpy publishes bytes
+        as they are."""
         if isinstance(message, bytes):
             self._pubs[kind].publish(message)
             return
         data = message if isinstance(message, str) else json.dumps(message)
+        if drone_id is None:
+            drone_id = _named_drone(data) or "probe01"
+        self.publish_unsigned(kind, drone_signer(drone_id).seal(STREAMS[kind], data))
+
+    def publish_unsigned(self, kind: str, data: str) -> None:
+        """``data`` as it is: what a publisher without a key sends."""
         self._pubs[kind].publish(self._String(data=data))
 
     def commands_for(self, drone_id: str) -> list[dict[str, Any]]:

@@ -30,6 +30,7 @@ from fleet.tests.support import (
     wait_record,
     wait_rows,
 )
+from tests.support.keys import drone_signer
 
 ALICE = CommandSource(SourceKind.USER, "alice")
 
@@ -120,7 +121,8 @@ def test_it_drops_malformed_messages_counts_them_and_stays_alive(
     for _ in range(3):
         for raw in bad.values():
             drone_node.publish("telem", raw)
-    not_utf8 = b"\x00\x01\x00\x00" + (6).to_bytes(4, "little") + b'{"\xff"}\x00'
+    sealed = drone_signer("bad01").seal_bytes("telemetry", b'{"\xff"}')  # signed, but not UTF-8
+    not_utf8 = b"\x00\x01\x00\x00" + (len(sealed) + 1).to_bytes(4, "little") + sealed + b"\x00"
     drone_node.publish("telem", not_utf8)  # as a foreign publisher could: the bytes as they are
     drone_node.publish("status", '{"droneId": "bad01", "timestamp": 1}')  # neither command nor component
     drone_node.publish("sensors", "null")

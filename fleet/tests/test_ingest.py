@@ -11,6 +11,8 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from agent.protocol import codec
+from agent.protocol.signing import body_of
+from fleet.bridge.auth import BridgeAuth
 from fleet.bridge.counters import Counters
 from fleet.bridge.db_writer import DbWriter
 from fleet.bridge.hooks import HookRunner
@@ -19,6 +21,7 @@ from fleet.bridge.redis_writer import RedisWriter
 from fleet.domain.settings import FleetSettings
 from fleet.domain.updater import StatusUpdater
 from fleet.tests import messages
+from tests.support.keys import drone_signer, run_keystore
 
 
 def _ingest(counters: Counters, publish_command: Any = lambda payload: None, **options: Any) -> Ingest:
@@ -27,15 +30,18 @@ def _ingest(counters: Counters, publish_command: Any = lambda payload: None, **o
     updater = StatusUpdater(FleetSettings())
     updater.apply_telemetry(messages.telemetry("d1"))
     redis_writer = RedisWriter(client=None, counters=counters)  # type: ignore[arg-type]  # never started
+    auth = BridgeAuth(run_keystore(), window_ms=30_000)
     return Ingest(
         updater, redis_writer, DbWriter(counters), HookRunner(lambda event: None), counters,
-        publish_command=publish_command, **options,
+        auth=auth, publish_command=publish_command, **options,
     )  # fmt: skip
 
 
-def _payload(message: dict[str, Any]) -> bytes:
-    """``message`` as the bridge's raw subscription hands it over: a serialized ``String``."""
-    return serialize_message(String(data=json.dumps(message)))
+def _payload(message: dict[str, Any], kind: str = "telemetry") -> bytes:
+    """``message`` as the bridge's raw subscription hands it over: a serialized ``String``, signed
+    by its drone."""
+    sealed = drone_signer(message["droneId"]).seal(kind, json.dumps(message))
+    return serialize_message(String(data=sealed))
 
 
 def test_a_command_is_sent_before_a_backlog_of_telemetry_is_worked_off() -> None:
@@ -45,7 +51,7 @@ def test_a_command_is_sent_before_a_backlog_of_telemetry_is_worked_off() -> None
 
     def publish_command(payload: str) -> None:
         telemetry_handled_at_send.append(counters.totals().get("received.telemetry", 0) - ingest.backlog())
-        assert json.loads(payload)["cmd"] == "arm"
+        assert json.loads(body_of(payload))["cmd"] == "arm"
         sent.set()
 
     ingest = _ingest(counters, publish_command)  # d1 known and ready before the backlog
@@ -79,7 +85,7 @@ def test_a_status_is_handled_before_a_backlog_of_telemetry_is_worked_off() -> No
     for _ in range(backlog):
         ingest.submit_message("telemetry", _payload(messages.telemetry("d1")))
     status = messages.status("d1", command="arm", cmdId="c1", state="success")
-    ingest.submit_message("status", _payload(status))
+    ingest.submit_message("status", _payload(status, "status"))
     ingest.start()
     ingest.stop()
     assert len(telemetry_handled_at_status) == 1, "the status was handled once"
@@ -91,7 +97,7 @@ def test_past_the_backlog_limit_messages_are_dropped_and_counted_statuses_includ
     counters = Counters()
     ingest = _ingest(counters, max_backlog=10)
     telemetry = _payload(messages.telemetry("d1"))
-    status = _payload(messages.status("d1", cmdId="c1", state="success"))
+    status = _payload(messages.status("d1", cmdId="c1", state="success"), "status")
     for _ in range(8):
         ingest.submit_message("telemetry", telemetry)
     for _ in range(4):

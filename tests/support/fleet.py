@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import json
 import math
 import os
 import signal
@@ -24,6 +25,7 @@ from agent.protocol.schemas import COMMAND_MODES
 from agent.sim.control import request as control_request
 from tests.isolation import free_port, free_port_base
 from tests.ros_probe import RosProbe, wait_until
+from tests.support.keys import agent_key_config, drone_signer, ground_signer
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Boot readiness delay of simulated vehicles in tests (sim seconds): the firmware takes 35-40 s,
@@ -141,7 +143,7 @@ class Agent(ManagedProcess):
     def __init__(self, drone_id: str, config: Message, tmp: Path):
         self.drone_id = drone_id
         self.config_path = tmp / f"{drone_id}.yml"
-        self.config_path.write_text(yaml.safe_dump(config))
+        self.config_path.write_text(yaml.safe_dump({**agent_key_config(drone_id), **config}))
         super().__init__(
             f"agent-{drone_id}", [sys.executable, "-m", "agent", drone_id, "-c", str(self.config_path)]
         )
@@ -161,20 +163,22 @@ class GroundProbe(RosProbe):
     def statuses(self) -> list[Message]:
         return self.messages(STATUS)
 
-    # Sending -------------------------------------------------------------------------------------
-    def publish_raw(self, data: str) -> None:
-        self.publish(COMMANDS, data)
+    # Sending: signed as the ground signs (agent/protocol/signing.py) ----------------------------
+    def publish_raw(self, data: str, drone_id: str = "drone01") -> None:
+        """``data`` as the body of a command the ground signed for ``drone_id``."""
+        self.publish(COMMANDS, drone_signer(drone_id).seal("command", data))
 
     def send(self, drone_id: str, cmd: str, mode: str | None = None, **params: Any) -> str:
         """Publish a command with a fresh cmdId and return that id."""
         cmd_id = f"t{next(_command_ids)}"
         message = {"droneId": drone_id, "timestamp": int(time.time() * 1000), "cmdId": cmd_id,
                    "mode": mode or COMMAND_MODES[cmd], "cmd": cmd, **params}  # fmt: skip
-        self.publish(COMMANDS, message)
+        self.publish_raw(json.dumps(message), drone_id)
         return cmd_id
 
     def heartbeat(self) -> None:
-        self.publish(HEARTBEAT, {"source": "ground", "timestamp": int(time.time() * 1000)})
+        body = json.dumps({"source": "ground", "timestamp": int(time.time() * 1000)})
+        self.publish(HEARTBEAT, ground_signer().seal("heartbeat", body))
 
     # Reading -------------------------------------------------------------------------------------
     def statuses_of(self, cmd_id: str) -> list[Message]:

@@ -16,6 +16,7 @@ from agent.launch.plan import (
     sensor_config,
     write_configs,
 )
+from agent.protocol.keystore import Keystore
 from agent.sensors.config import validate_sensor_config
 
 #: Seed Example 27, verbatim.
@@ -172,7 +173,7 @@ def test_written_configs_are_what_the_simulator_agents_and_sensors_read(tmp_path
     path = tmp_path / "fleet.yml"
     path.write_text(EXAMPLE_27)
     plan = plan_from_file(path)
-    written = write_configs(plan, tmp_path / "work", sensors=True)
+    written = write_configs(plan, tmp_path / "work", sensors=True, keystore=Keystore(tmp_path / "keys"))
     vehicles = load_fleet(written.simulator)
     assert [(v.lat, v.lon, v.autopilot) for v in vehicles] == [
         (40.633490, -8.660815, "px4"),
@@ -184,5 +185,14 @@ def test_written_configs_are_what_the_simulator_agents_and_sensors_read(tmp_path
         10.0,
         200,
     )
-    assert load_sensor_config(written.sensors["drone01"]).drone_id == "drone01"
+    sensor = load_sensor_config(written.sensors["drone01"])
+    assert sensor.drone_id == "drone01"
+    keystore = Keystore(tmp_path / "keys")
+    # Each drone signs with its own key from the keystore the ground reads, and knows the ground's.
+    assert agent.key_file == keystore.drone_key("drone02").resolve()
+    assert agent.ground_key_file == keystore.ground_pub.resolve()
+    assert sensor.key_file == keystore.drone_key("drone01").resolve()
+    assert keystore.drone_keys("drone01")[0].key_id == "drone01@1"
+    assert keystore.drone_keys("drone01")[0].secret != keystore.drone_keys("drone02")[0].secret
+    assert oct(keystore.drone_key("drone01").stat().st_mode & 0o777) == "0o600"
     assert "showGUI" not in yaml.safe_load(written.simulator.read_text())[0]["simulator"]
