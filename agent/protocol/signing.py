@@ -66,8 +66,14 @@ def b64encode(data: bytes) -> str:
     return base64.urlsafe_b64encode(data).rstrip(b"=").decode("ascii")
 
 
+_BASE64URL = re.compile(r"[A-Za-z0-9_-]*")
+
+
 def b64decode(text: str) -> bytes:
-    """Unpadded base64url; raises ValueError."""
+    """Unpadded base64url, strictly (the stdlib's decoder skips what is not base64); raises
+    ValueError."""
+    if not _BASE64URL.fullmatch(text):
+        raise ValueError("not base64url: a character outside A-Z a-z 0-9 - _")
     try:
         return base64.urlsafe_b64decode(text + "=" * (-len(text) % 4))
     except (binascii.Error, ValueError) as exc:

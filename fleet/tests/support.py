@@ -112,7 +112,9 @@ class DroneNode:
             for kind in ("telem", "status", "sensors")
         }
         self._lock = threading.Lock()
+        #: The commands' bodies, and as published (signed).
         self.commands: list[dict[str, Any]] = []
+        self.command_envelopes: list[str] = []
         #: The heartbeats' bodies, and as published (signed).
         self.heartbeats: list[str] = []
         self.heartbeat_envelopes: list[str] = []
@@ -132,6 +134,7 @@ class DroneNode:
     def _command(self, msg: Any) -> None:
         command = json.loads(body_of(msg.data))
         with self._lock:
+            self.command_envelopes.append(msg.data)
             self.commands.append(command)
         if self.on_command is not None:
             self.on_command(command)
