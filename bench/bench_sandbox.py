@@ -36,7 +36,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import bridge_env, migrate, percentile, ros_bench_session, start_bridge
+from common import bench_keystore, bridge_env, migrate, percentile, ros_bench_session, start_bridge
 
 REDIS_DB = 13
 DRONE = "bench01"
@@ -184,9 +184,12 @@ class Publisher:
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from std_msgs.msg import String
 
+        from agent.protocol.keystore import Keystore
+        from agent.protocol.signing import Signer
         from tests.ros_probe import fake_telemetry
 
         self._fake, self._String = fake_telemetry, String
+        self._signer = Signer(Keystore(bench_keystore()).ensure_drone_key(DRONE)[0])
         self.node = rclpy.create_node(f"bench_sandbox_{uuid.uuid4().hex[:6]}")
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=10)
         self.pub = self.node.create_publisher(String, topic, qos)
@@ -198,7 +201,7 @@ class Publisher:
         while self._running:
             message = self._fake(DRONE, 40.0, -8.0)
             message.update({"armed": False, "landed_state": "on_ground", "flight_mode": "ready"})
-            self.pub.publish(self._String(data=json.dumps(message)))
+            self.pub.publish(self._String(data=self._signer.seal("telemetry", json.dumps(message))))
             time.sleep(0.2)
 
     def stop(self) -> None:

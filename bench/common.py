@@ -7,12 +7,16 @@ ROS 2 topics), so a benchmark never touches the developer's database or another 
 
 from __future__ import annotations
 
+import atexit
 import contextlib
+import functools
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import urllib.parse
@@ -106,13 +110,23 @@ def print_results(results: list[dict[str, Any]], path: Path | None) -> None:
         path.write_text(text + "\n")
 
 
+@functools.cache
+def bench_keystore() -> Path:
+    """A keystore of this benchmark run (agent/protocol/keystore.py): the bridge's, and where the
+    load generator finds (and creates) its synthetic drones' keys."""
+    root = Path(tempfile.mkdtemp(prefix="fleetdeck-bench-keys-"))
+    atexit.register(shutil.rmtree, root, ignore_errors=True)
+    return root
+
+
 def bridge_env(base_env: Mapping[str, str], redis_url: str, database_url: str) -> dict[str, str]:
     """Environment for the bridge and the web server: private topics under a random prefix (the
-    ``FLEETDECK_TOPIC_*`` settings), the bench's Redis and database, a drone timeout long enough that
-    a loaded machine never times a synthetic drone out."""
+    ``FLEETDECK_TOPIC_*`` settings), the bench's Redis, database and keystore, a drone timeout long
+    enough that a loaded machine never times a synthetic drone out."""
     base = f"/bench{uuid.uuid4().hex[:6]}"
     return {
         **base_env,
+        "FLEETDECK_KEYSTORE": str(bench_keystore()),
         "REDIS_URL": redis_url,
         "DATABASE_URL": database_url,
         "FLEETDECK_TOPIC_TELEM": f"{base}/telem",

@@ -14,6 +14,10 @@ answers every command addressed to one of its drones at once with a ``success`` 
 line lists, per ``cmdId``, when the command arrived and when the status was published (wall clock
 ns), so a benchmark can time both legs of the command path.
 
+Every message is signed with its drone's key, as an agent signs (agent/protocol/signing.py): the
+keys are taken from the keystore of ``FLEETDECK_KEYSTORE`` (the bridge's; created there for drones
+that have none), so the bridge's cost of verifying them is part of what a benchmark measures.
+
     .venv/bin/python bench/load_telemetry.py -n 1000 --seconds 20 [--rate-hz 5] [--topic /telem]
 """
 
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import threading
 import time
@@ -29,6 +34,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from agent.protocol.keystore import Keystore  # noqa: E402
+from agent.protocol.signing import Signer, body_of  # noqa: E402
 from agent.ros_env import apply_defaults  # noqa: E402
 
 _REST = (
@@ -60,13 +67,13 @@ class CommandResponder:
     Spun by its own executor thread so the publishing loop never waits for it (the GIL is released
     while that loop sleeps between bursts)."""
 
-    def __init__(self, node: object, cmd_topic: str, status_topic: str, drone_ids: set[str]):
+    def __init__(self, node: object, cmd_topic: str, status_topic: str, signers: dict[str, Signer]):
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from std_msgs.msg import String
 
         self._string = String
-        self._ids = drone_ids
+        self._signers = signers
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
         self._status = node.create_publisher(String, status_topic, qos)
         node.create_subscription(String, cmd_topic, self._on_command, qos)
@@ -83,13 +90,14 @@ class CommandResponder:
 
     def _on_command(self, msg: object) -> None:
         arrived = time.time_ns()
-        command = json.loads(msg.data)
-        if command.get("droneId") not in self._ids:
+        command = json.loads(body_of(msg.data))  # the bridge signed it; timing, not trust, is measured
+        signer = self._signers.get(command.get("droneId"))
+        if signer is None:
             return
         status = {"droneId": command["droneId"], "timestamp": arrived // 1_000_000,
                   "command": command["cmd"], "cmdId": command["cmdId"], "state": "success"}  # fmt: skip
         answered = time.time_ns()
-        self._status.publish(self._string(data=json.dumps(status)))
+        self._status.publish(self._string(data=signer.seal("status", json.dumps(status))))
         # The command's own timestamp is when the fleet client queued it (ms): it splits the path.
         self.times[command["cmdId"]] = [arrived, answered, command["timestamp"] * 1_000_000]
 
@@ -102,10 +110,10 @@ class CommandResponder:
         self._executor.shutdown()
 
 
-def publish(pub: object, ids: list[str], rate: float, seconds: float) -> tuple[int, float, float]:
+def publish(pub: object, signers: list[Signer], rate: float, seconds: float) -> tuple[int, float, float]:
     """Publish ``rate * seconds`` messages evenly over time, drone after drone; returns how many,
     how long it took and how far the loop fell behind at worst (s)."""
-    drones = len(ids)
+    drones = len(signers)
     total = int(rate * seconds)
     sent = 0
     started = time.monotonic()
@@ -116,7 +124,8 @@ def publish(pub: object, ids: list[str], rate: float, seconds: float) -> tuple[i
             late_max = max(late_max, (due - sent) / rate)
         while sent < due:
             i = sent % drones
-            pub.publish(cdr_string(message(ids[i], i, sent // drones)))
+            signer = signers[i]
+            pub.publish(cdr_string(signer.seal("telemetry", message(signer.key.owner, i, sent // drones))))
             sent += 1
         time.sleep(0.002)
     return sent, time.monotonic() - started, late_max
@@ -136,6 +145,9 @@ def main() -> None:
         "--linger-s", type=float, default=0.0, help="keep answering commands after publishing"
     )
     args = parser.parse_args()
+    if not os.environ.get("FLEETDECK_KEYSTORE"):
+        parser.error("FLEETDECK_KEYSTORE must name the bridge's keystore: the drones sign their messages")
+    keystore = Keystore(Path(os.environ["FLEETDECK_KEYSTORE"]))
 
     apply_defaults()
     import rclpy
@@ -154,10 +166,12 @@ def main() -> None:
     matched = pub.get_subscription_count()
 
     ids = [f"{args.prefix}{i:04d}" for i in range(args.drones)]
+    signers = [Signer(keystore.ensure_drone_key(drone_id)[0]) for drone_id in ids]
     responder = None
     if args.cmd_topic and args.status_topic:
-        responder = CommandResponder(node, args.cmd_topic, args.status_topic, set(ids))
-    sent, elapsed, late_max = publish(pub, ids, args.drones * args.rate_hz, args.seconds)
+        by_id = {s.key.owner: s for s in signers}
+        responder = CommandResponder(node, args.cmd_topic, args.status_topic, by_id)
+    sent, elapsed, late_max = publish(pub, signers, args.drones * args.rate_hz, args.seconds)
     # Reliable delivery of the tail: a writer that exits with unacknowledged samples loses them.
     from rclpy.duration import Duration
 

@@ -39,15 +39,25 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from agent.launch.supervisor import Child, Supervisor  # noqa: E402
+from agent.protocol.keystore import Keystore  # noqa: E402
+from agent.protocol.signing import Signer  # noqa: E402
 from agent.ros_env import apply_defaults  # noqa: E402
 from agent.ros_spin import init_ros  # noqa: E402
 from bench.load_telemetry import message  # noqa: E402
 from tests.isolation import claim_ros_domain, free_port, free_port_base  # noqa: E402
 
-SENSOR_YAML = "droneId: stress01\ntelemTopic: /telem\nsensorTopic: /sensors\nrate: 200\n"
+SENSOR_YAML = "droneId: stress01\ntelemTopic: /telem\nsensorTopic: /sensors\nrate: 200\nkeyFile: {key}\n"
 
 
-def feed(stop: threading.Event, hz: float) -> None:
+def _keystore(workdir: Path) -> Keystore:
+    """The run's keys: the drone's (the agent and the sensor sign with it) and the ground's."""
+    keystore = Keystore(workdir / "keys")
+    keystore.ensure_ground_key()
+    keystore.ensure_drone_key("stress01")
+    return keystore
+
+
+def feed(stop: threading.Event, hz: float, keystore: Keystore) -> None:
     """Publish the sensor's drone's telemetry until ``stop`` is set (own context, no handlers)."""
     import rclpy
     from std_msgs.msg import String
@@ -57,9 +67,10 @@ def feed(stop: threading.Event, hz: float) -> None:
     node = rclpy.create_node("stop_stress_feed", context=context)
     pub = node.create_publisher(String, "/telem", 10)
     out, seq = String(), 0
+    signer = Signer(keystore.drone_keys("stress01")[0])
     while not stop.wait(1.0 / hz):
         seq += 1
-        out.data = message("stress01", 0, seq)
+        out.data = signer.seal("telemetry", message("stress01", 0, seq))
         pub.publish(out)
     node.destroy_node()
     rclpy.try_shutdown(context=context)
@@ -68,10 +79,11 @@ def feed(stop: threading.Event, hz: float) -> None:
 @contextmanager
 def sensor_under_test(workdir: Path, args: argparse.Namespace) -> Iterator[list[str]]:
     """The sensor's command line, with its drone's telemetry published meanwhile."""
+    keystore = _keystore(workdir)
     config = workdir / "sensor.yml"
-    config.write_text(SENSOR_YAML)
+    config.write_text(SENSOR_YAML.format(key=keystore.drone_key("stress01")))
     stop = threading.Event()
-    feeder = threading.Thread(target=feed, args=(stop, args.telemetry_hz), daemon=True)
+    feeder = threading.Thread(target=feed, args=(stop, args.telemetry_hz, keystore), daemon=True)
     feeder.start()
     try:
         yield [sys.executable, "-m", "agent.sensors.temperature", "-c", str(config)]
@@ -85,7 +97,9 @@ def agent_under_test(workdir: Path, _args: argparse.Namespace) -> Iterator[list[
     """The agent's command line, with a one-vehicle simulator running for it meanwhile."""
     udp, tcp = free_port_base(1, 1, "udp"), free_port_base(1, 10, "tcp")
     config = workdir / "agent.yml"
-    config.write_text(f"port: udp://127.0.0.1:{udp}\n")
+    keystore = _keystore(workdir)
+    keys = f"keyFile: {keystore.drone_key('stress01')}\ngroundKeyFile: {keystore.ground_pub}\n"
+    config.write_text(f"port: udp://127.0.0.1:{udp}\n{keys}")
     sim_argv = [sys.executable, "-m", "agent.sim", "-n", "1", "--udp-base", str(udp), "--tcp-base", str(tcp)]
     sim_argv += ["--control-port", str(free_port("tcp"))]
     simulator = Supervisor(out=io.StringIO(), env=_env())
