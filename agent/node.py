@@ -120,7 +120,8 @@ def run(drone_id: str, config: AgentConfig, fc: FlightController, auth: AgentAut
     try:
         spin_until_stopped(executor, stop)
     finally:
-        log.info("%s - Agent stopping: %s", drone_id, json.dumps(dict(sorted(auth.counters.items()))))
+        log.info("%s - Counters: %s", drone_id, json.dumps(dict(sorted(auth.counters.items()))))
+        log.info("%s - Agent stopping", drone_id)
         shut_down(executor, node)
     return 0
 

@@ -27,7 +27,7 @@ def _command(cmd: str, cmd_id: str, **params: object) -> str:
 def _counters_at_stop(agent) -> dict[str, int]:
     """The counters the agent logs as it stops."""
     agent.stop(signal.SIGINT)
-    match = re.search(r"Agent stopping: (\{.*\})", agent.output())
+    match = re.search(r"Counters: (\{.*\})", agent.output())
     assert match, agent.output()[-3000:]
     return json.loads(match.group(1))
 

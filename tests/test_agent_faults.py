@@ -10,6 +10,7 @@ import pytest
 from tests.isolation import free_port
 from tests.ros_probe import wait_until
 from tests.support.fleet import ROOT, distance_m, flying_stack
+from tests.support.keys import agent_key_yaml
 
 DRONE = "drone01"
 
@@ -115,7 +116,7 @@ def test_silent_ground_triggers_the_configured_link_loss_action(tmp_path, action
 
 def test_the_agent_exits_with_a_clear_message_when_no_flight_controller_answers(tmp_path):
     cfg = tmp_path / "cfg.yml"
-    cfg.write_text(f"port: udp://127.0.0.1:{free_port()}\nconnectTimeoutS: 2\n")
+    cfg.write_text(f"port: udp://127.0.0.1:{free_port()}\nconnectTimeoutS: 2\n{agent_key_yaml(DRONE)}")
     result = subprocess.run(
         [sys.executable, "-m", "agent", DRONE, "-c", str(cfg)],
         check=False,

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from agent.launch.supervisor import Child, Supervisor
 from tests.isolation import free_port, free_port_base
+from tests.support.keys import agent_key_yaml
 
 #: When each agent gets its signal: so long after the start, or after a line of its own that marks a
 #: step of its start-up. All of them run at once, so moments measured from its own lines stay in
@@ -85,7 +86,7 @@ def test_a_stop_at_any_moment_of_start_up_ends_the_agent_cleanly(tmp_path: Path)
     agents: list[Child] = []
     for i in range(count):
         config = tmp_path / f"drone{i:02d}.yml"
-        config.write_text(f"port: udp://127.0.0.1:{udp + i}\n")
+        config.write_text(f"port: udp://127.0.0.1:{udp + i}\n{agent_key_yaml(f'drone{i:02d}')}")
         argv = [sys.executable, "-m", "agent", f"drone{i:02d}", "-c", str(config)]
         agents.append(Child(f"drone{i:02d}", argv, stage=1, hold_signals=True))
     try:

@@ -18,6 +18,7 @@ from typing import IO
 from agent.protocol import validate
 from tests.isolation import free_port, free_port_base
 from tests.ros_probe import RosProbe, wait_until
+from tests.support.keys import agent_key_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 PID_ROW = re.compile(r"^launcher: (\S+)\s.*\s(simulator|agent|temperature sensor)\s+(\d+)$")
@@ -101,7 +102,7 @@ def test_it_launches_a_fleet_restarts_a_killed_agent_and_stops_every_child_on_ct
                 f"launcher: --udp-base {udp}: UDP 127.0.0.1:{udp} is already in use; "
                 "choose another --udp-base, or leave it out to pick free ports"
             ]
-            (tmp_path / "agent.yml").write_text(f"port: udp://127.0.0.1:{udp}\n")
+            (tmp_path / "agent.yml").write_text(f"port: udp://127.0.0.1:{udp}\n{agent_key_yaml('drone09')}")
             intruder = _run([sys.executable, "-m", "agent", "drone09", "-c", str(tmp_path / "agent.yml")])
             assert intruder.returncode == 2, intruder.stderr
             assert intruder.stderr.strip().endswith(

@@ -8,13 +8,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+from tests.support.keys import agent_key_yaml
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _agent_on(tmp_path: Path, config: str) -> subprocess.CompletedProcess[str]:
-    """``python -m agent drone01`` with ``config`` as its file, to its end."""
+def _agent_on(tmp_path: Path, config: str, keys: bool = True) -> subprocess.CompletedProcess[str]:
+    """``python -m agent drone01`` with ``config`` as its file (and its keys), to its end."""
     cfg = tmp_path / "cfg.yml"
-    cfg.write_text(config)
+    cfg.write_text(config + (agent_key_yaml("drone01") if keys else ""))
     argv = [sys.executable, "-m", "agent", "drone01", "-c", str(cfg)]
     return subprocess.run(argv, check=False, cwd=ROOT, capture_output=True, text=True, timeout=60)
 
@@ -42,3 +44,19 @@ def test_it_refuses_a_udp_port_another_listener_holds_instead_of_sharing_its_veh
         f"agent: cannot open port 'udp://127.0.0.1:{port}': "
         f"UDP 127.0.0.1:{port} is already in use by another process"
     ]
+
+
+def test_without_its_keys_the_agent_does_not_start_and_says_which_are_missing(tmp_path: Path) -> None:
+    result = _agent_on(tmp_path, "port: udp://127.0.0.1:9\n", keys=False)
+    assert result.returncode == 2
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("agent: drone01: keyFile and groundKeyFile not set: the ground refuses"), last
+
+
+def test_a_key_file_that_is_not_one_stops_the_agent_naming_the_file_and_line(tmp_path: Path) -> None:
+    bad = tmp_path / "drone01.key"
+    bad.write_text("drone01@1 hmac-sha256 tooshort\n")
+    ground = agent_key_yaml("drone01").splitlines()[1]
+    result = _agent_on(tmp_path, f"port: udp://127.0.0.1:9\nkeyFile: {bad.name}\n{ground}\n", keys=False)
+    assert result.returncode == 2
+    assert f"{bad}:1: an hmac-sha256 secret needs 32 bytes" in result.stderr, result.stderr

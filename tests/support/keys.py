@@ -44,3 +44,8 @@ def agent_key_config(drone_id: str) -> dict[str, str]:
     keystore = run_keystore()
     keystore.ensure_drone_key(drone_id)
     return {"keyFile": str(keystore.drone_key(drone_id)), "groundKeyFile": str(keystore.ground_pub)}
+
+
+def agent_key_yaml(drone_id: str) -> str:
+    """The same, as lines of a YAML configuration file."""
+    return "".join(f"{name}: {value}\n" for name, value in agent_key_config(drone_id).items())

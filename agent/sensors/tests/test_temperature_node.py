@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -17,6 +18,7 @@ import yaml
 from agent.geo import destination
 from agent.protocol import validate
 from tests.ros_probe import RosProbe, fake_telemetry, wait_until
+from tests.support.keys import agent_key_config, drone_signer
 
 FIRE_LAT, FIRE_LON = 40.633400, -8.660815
 RATE_MS = 100
@@ -28,6 +30,12 @@ def topics() -> dict[str, str]:
     return {"telem": f"/telem_{suffix}", "sensors": f"/sensors_{suffix}"}
 
 
+def _signed(probe: RosProbe, topics: dict[str, str], message: dict[str, object]) -> None:
+    """``message`` signed by the drone it names, as its agent signs."""
+    body = json.dumps(message)
+    probe.publish(topics["telem"], drone_signer(str(message["droneId"])).seal("telemetry", body))
+
+
 @pytest.fixture
 def sensor(tmp_path: Path, topics: dict[str, str]) -> Iterator[subprocess.Popen[str]]:
     config = {
@@ -37,6 +45,7 @@ def sensor(tmp_path: Path, topics: dict[str, str]) -> Iterator[subprocess.Popen[
         "rate": RATE_MS,
         "environmentTemp": 20,
         "heatSources": [{"coords": {"lat": FIRE_LAT, "lon": FIRE_LON}, "radius": 50, "temp": 60}],
+        "keyFile": agent_key_config("drone01")["keyFile"],
     }
     path = tmp_path / "sensor.yml"
     path.write_text(yaml.safe_dump(config))
@@ -66,11 +75,11 @@ def test_it_publishes_the_temperature_at_the_drones_position_at_its_rate(
 
         # Without a position of its own drone there is nothing to measure.
         for _ in range(10):
-            probe.publish(topics["telem"], fake_telemetry("drone99", FIRE_LAT, FIRE_LON))
+            _signed(probe, topics, fake_telemetry("drone99", FIRE_LAT, FIRE_LON))
             time.sleep(0.1)
         assert probe.messages(topics["sensors"]) == []
 
-        probe.publish(topics["telem"], fake_telemetry("drone01", FIRE_LAT, FIRE_LON))
+        _signed(probe, topics, fake_telemetry("drone01", FIRE_LAT, FIRE_LON))
         first = wait_until(lambda: probe.messages(topics["sensors"]), 10, "a reading at the fire")[0]
         assert validate("sensor", first) == first
         assert (first["droneId"], first["type"], first["value"]) == ("drone01", "temperature", 60.0)
@@ -78,15 +87,17 @@ def test_it_publishes_the_temperature_at_the_drones_position_at_its_rate(
 
         # Half-way to the radius: half-way between 60 and 20.
         lat, lon = destination(FIRE_LAT, FIRE_LON, 90.0, 25.0)
-        probe.publish(topics["telem"], fake_telemetry("drone01", lat, lon))
+        _signed(probe, topics, fake_telemetry("drone01", lat, lon))
         wait_until(lambda: probe.messages(topics["sensors"])[-1]["value"] == 40.0, 10, "the reading at 25 m")
 
         # Another drone standing in the fire and malformed telemetry do not move this sensor.
         before = len(probe.messages(topics["sensors"]))
         for _ in range(5):
-            probe.publish(topics["telem"], fake_telemetry("drone99", FIRE_LAT, FIRE_LON))
-            probe.publish(topics["telem"], "{not json")
-            probe.publish(topics["telem"], {"droneId": "drone01", "timestamp": 1, "position": {"lat": 200}})
+            _signed(probe, topics, fake_telemetry("drone99", FIRE_LAT, FIRE_LON))
+            probe.publish(topics["telem"], drone_signer("drone01").seal("telemetry", "{not json"))
+            _signed(probe, topics, {"droneId": "drone01", "timestamp": 1, "position": {"lat": 200}})
+            # Unsigned, the drone's own id in the fire: a forgery.
+            probe.publish(topics["telem"], fake_telemetry("drone01", FIRE_LAT, FIRE_LON))
             time.sleep(0.2)
         window = probe.messages(topics["sensors"])[before:]
         assert {m["value"] for m in window} == {40.0}
@@ -98,4 +109,5 @@ def test_it_publishes_the_temperature_at_the_drones_position_at_its_rate(
     output, _ = sensor.communicate(timeout=10)
     assert sensor.returncode == 0
     assert "dropped malformed telemetry" in output
+    assert "Refused a telemetry: unsigned" in output
     assert os.environ["ROS_DOMAIN_ID"]  # the run's private domain was inherited
