@@ -7,7 +7,8 @@ random bytes), ``ed25519`` (the ground's private seed), ``ed25519-public`` (the 
 key, which every drone holds). A keystore directory, as the ground and the launcher use it::
 
     <keystore>/ground.key           the ground's Ed25519 private key(s), mode 0600
-    <keystore>/ground.pub           their public keys: copy to every drone
+    <keystore>/ground.pub           their public keys: copy to every drone (0600 like the rest: it
+                                    is no secret, but lives among them)
     <keystore>/drones/<droneId>.key each drone's secret(s), mode 0600: copy to that drone only
 
 A drone the ground holds no key for is not part of the fleet: its messages are refused before
@@ -101,16 +102,15 @@ def key_line(key: Key) -> str:
     return f"{key.key_id} {ED25519_PUBLIC} {b64encode(key.public_key)}"
 
 
-def write_key_file(path: Path, keys: Iterable[Key], mode: int = 0o600) -> None:
+def write_key_file(path: Path, keys: Iterable[Key]) -> None:
     """Write ``keys`` to ``path`` atomically (a reader sees the old file or the new one), created
-    with ``mode`` from the start: a secret is never readable by others, not even for a moment."""
+    0600 from the start: a secret is never readable by others, not even for a moment."""
     path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
     temp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode)
+    fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     try:
         with os.fdopen(fd, "w", encoding="ascii") as out:
             out.write("".join(f"{key_line(k)}\n" for k in keys))
-        os.chmod(temp, mode)  # the umask may have narrowed a public file's mode
         os.replace(temp, path)
     except BaseException:
         temp.unlink(missing_ok=True)
@@ -162,7 +162,7 @@ class Keystore:
 
     def _write_ground(self, keys: list[Ed25519SigningKey]) -> None:
         write_key_file(self.ground_key, keys)
-        write_key_file(self.ground_pub, [k.public() for k in keys], mode=0o644)
+        write_key_file(self.ground_pub, [k.public() for k in keys])
 
     def rotate_ground_key(self) -> Ed25519SigningKey:
         """A new ground key, listed first (it signs from the bridge's next start); the previous

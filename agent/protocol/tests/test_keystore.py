@@ -15,13 +15,13 @@ def _mode(path: Path) -> int:
     return stat.S_IMODE(path.stat().st_mode)
 
 
-def test_secrets_are_private_and_the_ground_public_key_is_not(tmp_path: Path) -> None:
+def test_every_key_file_and_the_keystore_are_private(tmp_path: Path) -> None:
     keystore = Keystore(tmp_path / "keys")
     keystore.ensure_ground_key()
     keystore.create_drone_key("drone01")
     assert _mode(keystore.ground_key) == 0o600
     assert _mode(keystore.drone_key("drone01")) == 0o600
-    assert _mode(keystore.ground_pub) == 0o644
+    assert _mode(keystore.ground_pub) == 0o600
     assert _mode(keystore.root) == 0o700
     assert "ed25519-public" in keystore.ground_pub.read_text()
     assert [k.key_id for k in read_key_file(keystore.ground_pub, "ground")] == ["ground@1"]
