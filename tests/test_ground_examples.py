@@ -28,6 +28,7 @@ from agent.protocol.schemas import COMMAND_MODES
 from tests.ros_probe import wait_until
 from tests.support.fleet import Agent, ManagedProcess, Simulator, distance_m
 from tests.support.ground import Api, GroundStation, LiveSocket, log_texts
+from tests.support.keys import agent_key_config
 
 DRONE = "drone01"
 #: Redis database of this module (the bridge tests use 7, the websocket tests 5, the API tests 0).
@@ -402,6 +403,7 @@ def test_a_temperature_sensor_is_detected_then_dropped_after_its_timeout(
                 "sensorTopic": ground.topics["sensors"],
                 "rate": 200,
                 "environmentTemp": 21.5,
+                "keyFile": agent_key_config(DRONE)["keyFile"],
             }
         )
     )

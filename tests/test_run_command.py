@@ -125,7 +125,7 @@ def test_the_run_command_serves_the_fleet_restarts_a_killed_process_and_stops_on
     assert modes.pop(".") == 0o700, modes
     assert "operator.json" in modes and "db.sqlite3" in modes, modes
     # The simulated fleet's keys are in the ground's keystore, var/keys (docs/deployment.md).
-    assert {"keys/ground.key", "keys/drones/drone01.key", "keys/drones/drone03.key"} <= set(modes), modes
+    assert {"keys/ground.key", "keys/drones/drone01.key", "keys/drones/drone02.key"} <= set(modes), modes
     directories = {name for name in modes if (var / name).is_dir()}
     assert {modes.pop(name) for name in directories} == {0o700}, directories
     assert set(modes.values()) == {0o600}, modes

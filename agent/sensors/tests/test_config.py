@@ -105,3 +105,19 @@ def test_the_cli_exits_2_on_a_missing_file(tmp_path: Path) -> None:
     )
     assert result.returncode == 2
     assert "cannot read the file: No such file or directory" in result.stderr
+
+
+def test_the_cli_exits_2_without_the_drones_key_its_readings_are_signed_with(tmp_path: Path) -> None:
+    path = tmp_path / "sensor.yml"
+    path.write_text("droneId: drone01\n")
+    result = subprocess.run(
+        [sys.executable, "-m", "agent.sensors.temperature", "-c", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        f"temperature sensor: {path}: key keyFile is required: readings are signed"
+    ]
