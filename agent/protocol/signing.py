@@ -45,9 +45,14 @@ MAGIC = "FD1"
 _MAGIC_BYTES = b"FD1 "
 #: Key ids: a drone id (``schemas.DRONE_ID_CHARS``), "@" and a generation, or the ground's.
 KEY_ID_PATTERN = r"[A-Za-z0-9_.-]{1,64}@[A-Za-z0-9_.-]{1,32}"
-_KEY_ID = re.compile(KEY_ID_PATTERN)
-_STREAM = re.compile(r"[a-z][a-z0-9_]{0,31}(\.[a-z0-9_]{1,32})?")
-_SEQ = re.compile(r"[0-9]{1,19}")
+_STREAM_PATTERN = r"[a-z][a-z0-9_]{0,31}(?:\.[a-z0-9_]{1,32})?"
+#: The envelope line, as bytes (anything not ASCII fails it): one match instead of a split and
+#: four checks, on the path every telemetry message takes.
+_HEADER = re.compile(
+    rf"{MAGIC} ({KEY_ID_PATTERN}) ({_STREAM_PATTERN}) ([0-9]{{1,19}}) ([A-Za-z0-9_-]{{2,128}})".encode()
+)
+#: The envelope line is at most this long (the body's own limit comes on top).
+MAX_HEADER_BYTES = 512
 #: Streams one key may use at most: a drone signs a handful (telemetry, status, one per sensor).
 MAX_STREAMS_PER_KEY = 16
 
@@ -219,30 +224,25 @@ class Verifier:
         raw = data.encode() if isinstance(data, str) else data
         if not raw.startswith(_MAGIC_BYTES):
             raise Refused("unsigned", f"no {MAGIC} envelope: {bytes(raw[:40])!r}")
-        end = raw.find(b"\n", 0, 512)
+        end = raw.find(b"\n", 0, MAX_HEADER_BYTES)
         if end < 0:
-            raise Refused("bad_envelope", "no end of the envelope line within 512 bytes")
-        try:
-            header = raw[:end].decode("ascii")
-        except UnicodeDecodeError:
-            raise Refused("bad_envelope", "the envelope line is not ASCII") from None
-        parts = header.split(" ")
-        if len(parts) != 5:
-            raise Refused("bad_envelope", f"{len(parts)} fields, not 5: {header[:120]!r}")
-        _, key_id, stream, seq_text, signature_text = parts
-        if not _KEY_ID.fullmatch(key_id) or not _STREAM.fullmatch(stream) or not _SEQ.fullmatch(seq_text):
-            raise Refused("bad_envelope", f"malformed key id, stream or seq: {header[:120]!r}")
+            raise Refused("bad_envelope", f"no end of the envelope line within {MAX_HEADER_BYTES} bytes")
+        header = _HEADER.fullmatch(raw, 0, end)
+        if header is None:
+            line = bytes(raw[: min(end, 160)])
+            raise Refused("bad_envelope", f"not 'FD1 <keyId> <stream> <seq> <signature>': {line!r}")
+        key_id, stream, seq_text = (header[i].decode() for i in (1, 2, 3))
         if stream != kind and not stream.startswith(f"{kind}."):
             raise Refused("wrong_stream", f"a {stream!r} message on a {kind} topic", key_id)
         key = self._lookup(key_id)
         if key is None:
             raise Refused("unknown_key", f"no key {key_id!r} is provisioned", key_id)
         try:
-            signature = b64decode(signature_text)
+            signature = b64decode(header[4].decode())
         except ValueError as exc:
             raise Refused("bad_envelope", f"signature {exc}", key_id) from None
         body = raw[end + 1 :]
-        signed = b"".join((raw[: len(header) - len(signature_text) - 1], b"\n", body))
+        signed = b"".join((raw[: header.start(4) - 1], b"\n", body))
         if not key.verify(signature, signed):
             raise Refused("bad_signature", f"the signature of {key_id} does not match the message", key_id)
         seq = int(seq_text)
@@ -263,10 +263,6 @@ class Verifier:
             raise Refused("too_many_streams", f"{key_id} already uses {len(streams)} streams", key_id)
         streams[stream] = seq
         return Opened(key, stream, seq, bytes(body))
-
-    def forget(self, key_id: str) -> None:
-        """Drop what is remembered of a key (a key no longer provisioned)."""
-        self._last.pop(key_id, None)
 
 
 def body_of(data: str) -> str:

@@ -1,7 +1,8 @@
 """The ingest thread: the one thread that touches the :class:`StatusUpdater`.
 
-ROS 2 callbacks, the command pump and the monitor only queue work here; this thread decodes each
-message, applies it, and turns what changed into writes: the drone's telemetry and record to Redis,
+ROS 2 callbacks, the command pump and the monitor only queue work here; this thread verifies each
+message's envelope (fleet/bridge/auth.py: only a known drone's signed messages get further),
+decodes it, applies it, and turns what changed into writes: the drone's telemetry and record to Redis,
 every event to ``fd:events`` (and command statuses to ``fd:cmd:<droneId>:<cmdId>``, and to the command's
 reply list when its sender waits), log lines and telemetry history to the database, mission-end
 requests to the mission side's hook.
@@ -340,7 +341,7 @@ class Ingest:
             tolerance_ms=GROUND_CLOCK_TOLERANCE_MS,
         )
         refusal = None if stale is None else (stale.reason, stale.detail)
-        sealed = self._auth.seal_command(drone_id, codec.encode(message))
+        sealed = None if refusal is not None else self._auth.seal_command(drone_id, codec.encode(message))
         if refusal is None and sealed is None and drone_id in self.updater.drones:
             refusal = ("no_key", "the keystore holds no key of this drone (any more)")
         if refusal is not None:

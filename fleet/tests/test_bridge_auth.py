@@ -198,3 +198,28 @@ def test_the_heartbeat_is_signed_by_the_ground_and_verifies_with_its_public_key(
     )
     assert opened.key.owner == "ground"
     assert json.loads(opened.body)["source"].startswith("ground")
+
+
+def test_a_revoked_drone_is_refused_and_commands_to_it_are_not_sent(
+    drone_node: DroneNode, rdb: redis.Redis, bridge_redis_url: str
+) -> None:
+    _register(drone_node, rdb, "auth06")
+    run_keystore().revoke_drone("auth06")
+    client = FleetClient(bridge_redis_url, settings=FleetSettings(drone_timeout_ms=1500))
+    _, status = client.send_and_wait("auth06", {"mode": "action", "cmd": "arm"}, OPERATOR, "end", 15)
+    assert status is not None
+    assert (status["state"], status["reason"], status["notSent"]) == ("failure", "no_key", True)
+    assert drone_node.commands_for("auth06") == []
+    before = _counters(rdb)
+    signer = Signer(HmacKey("auth06@1", "auth06", b"x" * 32))  # whatever it held: gone from the ground
+    drone_node.publish_unsigned("telem", signer.seal("telemetry", json.dumps(messages.telemetry("auth06"))))
+    wait_for(_counted(rdb, before, {"dropped.telemetry.unknown_key": 1}), 10, "its messages refused")
+
+
+def test_a_drones_key_cannot_sign_for_another_drone(drone_node: DroneNode, rdb: redis.Redis) -> None:
+    _register(drone_node, rdb, "auth07")
+    before = _counters(rdb)
+    spoof = json.dumps(messages.telemetry("auth08"))  # auth07's computer, taken, claiming auth08
+    drone_node.publish_unsigned("telem", drone_signer("auth07").seal("telemetry", spoof))
+    wait_for(_counted(rdb, before, {"dropped.telemetry.key_mismatch": 1}), 10, "the impersonation refused")
+    assert record(rdb, "auth08") is None
