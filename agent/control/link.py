@@ -1,6 +1,7 @@
 """Ground-link watchdog: has the ground station gone silent for too long?
 
-The ground publishes heartbeats and every command also proves the link is alive. Nothing is
+The ground publishes heartbeats and every command also proves the link is alive; both reach the
+watchdog only once their signature verified (agent/auth.py), so no forgery holds it off. Nothing is
 judged before the first ground message (an agent started before its ground station is not "lost"),
 and the action is taken once per silence: when the ground comes back it is logged, and the
 operator decides what the drone does next.
