@@ -13,7 +13,7 @@ import logging
 from collections import Counter
 from pathlib import Path
 
-from agent.protocol.keystore import GROUND, KeyFileError, read_key_file
+from agent.protocol.keystore import GROUND, KeyFileError, read_keys_of
 from agent.protocol.signing import Ed25519VerifyKey, HmacKey, Refused, Signer, Verifier
 from agent.ratelog import RateLimitedLog
 
@@ -61,15 +61,13 @@ class AgentAuth:
             )
         own = load_drone_keys(drone_id, key_file)
         try:
-            ground = read_key_file(ground_key_file, GROUND)
+            ground = read_keys_of(ground_key_file, GROUND, Ed25519VerifyKey)
         except KeyFileError as exc:
             raise AuthError(str(exc)) from None
-        if not all(isinstance(k, Ed25519VerifyKey) for k in ground):
-            raise AuthError(f"{ground_key_file}: must hold the ground's ed25519-public keys only")
         overlap = {k.key_id for k in own} & {k.key_id for k in ground}
         if overlap:
             raise AuthError(f"{key_file}: key id {', '.join(sorted(overlap))} is also the ground's")
-        return cls(drone_id, own, ground, window_ms)  # type: ignore[arg-type]
+        return cls(drone_id, own, ground, window_ms)
 
     def seal(self, stream: str, body: str) -> str:
         return self.signer.seal(stream, body)
@@ -106,9 +104,6 @@ class AgentAuth:
 def load_drone_keys(drone_id: str, key_file: Path) -> list[HmacKey]:
     """A drone's own keys, signing key first; raises :class:`AuthError`."""
     try:
-        keys = read_key_file(key_file, drone_id)
+        return read_keys_of(key_file, drone_id, HmacKey)
     except KeyFileError as exc:
         raise AuthError(str(exc)) from None
-    if not all(isinstance(k, HmacKey) for k in keys):
-        raise AuthError(f"{key_file}: a drone's key file holds hmac-sha256 keys only")
-    return keys  # type: ignore[return-value]

@@ -1,11 +1,11 @@
 """The drone agent's ROS 2 node: topics in, topics out, the command core in between.
 
 A small :class:`rclpy.node.Node` subclass: subscriptions to the command and ground-heartbeat topics
-hand the JSON they verified to the :class:`~agent.control.CommandWorker` (flight-controller calls block on ACKs
-and must not stall the executor); a timer publishes telemetry at ``telemetryRateMs``; the worker
-publishes statuses. All messages are ``std_msgs/String`` carrying a signed envelope and JSON: the node
-seals what it publishes and opens what it receives (agent/auth.py), so the worker only ever sees
-what the ground signed.
+hand the JSON they verified to the :class:`~agent.control.CommandWorker` (flight-controller calls
+block on ACKs and must not stall the executor); a timer publishes telemetry at
+``telemetryRateMs``; the worker publishes statuses. All messages are ``std_msgs/String`` carrying a
+signed envelope and JSON: the node seals what it publishes and opens what it receives
+(agent/auth.py), so the worker only ever sees what the ground signed.
 """
 
 from __future__ import annotations

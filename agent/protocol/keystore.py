@@ -23,6 +23,7 @@ import secrets
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 from agent.protocol.schemas import DRONE_ID_PATTERN
 from agent.protocol.signing import (
@@ -44,6 +45,7 @@ _KEY_ID = re.compile(KEY_ID_PATTERN)
 _DRONE_ID = re.compile(DRONE_ID_PATTERN)
 
 Key = HmacKey | Ed25519SigningKey | Ed25519VerifyKey
+K = TypeVar("K", HmacKey, Ed25519SigningKey, Ed25519VerifyKey)
 
 
 class KeyFileError(ValueError):
@@ -67,6 +69,18 @@ def read_key_file(path: Path, owner: str) -> list[Key]:
     if len(set(ids)) != len(ids):
         raise KeyFileError(f"{path}: a key id is listed twice: {', '.join(ids)}")
     return keys
+
+
+_ALGORITHMS: dict[type, str] = {HmacKey: HMAC, Ed25519SigningKey: ED25519, Ed25519VerifyKey: ED25519_PUBLIC}
+
+
+def read_keys_of(path: Path, owner: str, cls: type[K]) -> list[K]:
+    """The keys of ``path``, all of type ``cls`` (a drone's file holds secrets only, ``ground.pub``
+    public keys only); raises :class:`KeyFileError`."""
+    keys = read_key_file(path, owner)
+    if not all(isinstance(k, cls) for k in keys):
+        raise KeyFileError(f"{path}: must hold {_ALGORITHMS[cls]} keys only")
+    return keys  # type: ignore[return-value]
 
 
 def _parse_line(line: str, owner: str, where: str) -> Key:
@@ -155,10 +169,7 @@ class Keystore:
         if not self.ground_key.exists():
             self.root.mkdir(mode=0o700, parents=True, exist_ok=True)
             self._write_ground([new_ed25519_key(GROUND)])
-        keys = read_key_file(self.ground_key, GROUND)
-        if not all(isinstance(k, Ed25519SigningKey) for k in keys):
-            raise KeyFileError(f"{self.ground_key}: must hold {ED25519} keys only")
-        return keys  # type: ignore[return-value]
+        return read_keys_of(self.ground_key, GROUND, Ed25519SigningKey)
 
     def _write_ground(self, keys: list[Ed25519SigningKey]) -> None:
         write_key_file(self.ground_key, keys)
@@ -176,10 +187,7 @@ class Keystore:
         self._write_ground(_without(self.ensure_ground_key(), key_id, self.ground_key))
 
     def drone_keys(self, drone_id: str) -> list[HmacKey]:
-        keys = read_key_file(self.drone_key(drone_id), drone_id)
-        if not all(isinstance(k, HmacKey) for k in keys):
-            raise KeyFileError(f"{self.drone_key(drone_id)}: must hold {HMAC} keys only")
-        return keys  # type: ignore[return-value]
+        return read_keys_of(self.drone_key(drone_id), drone_id, HmacKey)
 
     def create_drone_key(self, drone_id: str) -> HmacKey:
         """Admit a drone: its first key. Refused when it already has one (use rotate)."""

@@ -79,9 +79,16 @@ def test_invalid_yaml_names_the_line(tmp_path: Path) -> None:
         load_sensor_config(path)
 
 
-def test_the_cli_exits_2_with_one_line_on_a_bad_config(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    "content, line",
+    [
+        ("droneId: drone01\nrate: fast\n", "key rate: 'fast' is not of type 'integer'"),
+        ("droneId: drone01\n", "key keyFile is required: readings are signed"),  # with its drone's key
+    ],
+)
+def test_the_cli_exits_2_with_one_line_on_a_bad_config(tmp_path: Path, content: str, line: str) -> None:
     path = tmp_path / "sensor.yml"
-    path.write_text("droneId: drone01\nrate: fast\n")
+    path.write_text(content)
     result = subprocess.run(
         [sys.executable, "-m", "agent.sensors.temperature", "-c", str(path)],
         capture_output=True,
@@ -90,9 +97,7 @@ def test_the_cli_exits_2_with_one_line_on_a_bad_config(tmp_path: Path) -> None:
         check=False,
     )
     assert result.returncode == 2
-    assert result.stderr.strip().splitlines() == [
-        f"temperature sensor: {path}: key rate: 'fast' is not of type 'integer'"
-    ]
+    assert result.stderr.strip().splitlines() == [f"temperature sensor: {path}: {line}"]
 
 
 def test_the_cli_exits_2_on_a_missing_file(tmp_path: Path) -> None:
@@ -105,19 +110,3 @@ def test_the_cli_exits_2_on_a_missing_file(tmp_path: Path) -> None:
     )
     assert result.returncode == 2
     assert "cannot read the file: No such file or directory" in result.stderr
-
-
-def test_the_cli_exits_2_without_the_drones_key_its_readings_are_signed_with(tmp_path: Path) -> None:
-    path = tmp_path / "sensor.yml"
-    path.write_text("droneId: drone01\n")
-    result = subprocess.run(
-        [sys.executable, "-m", "agent.sensors.temperature", "-c", str(path)],
-        capture_output=True,
-        text=True,
-        timeout=30,
-        check=False,
-    )
-    assert result.returncode == 2
-    assert result.stderr.strip().splitlines() == [
-        f"temperature sensor: {path}: key keyFile is required: readings are signed"
-    ]
