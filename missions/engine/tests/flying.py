@@ -28,6 +28,7 @@ from fleet.tests.support import BridgeProcess, migrate, unique_topics
 from missions.dsl.geo import Coordinates
 from tests.ros_probe import wait_until
 from tests.support.fleet import Agent, ManagedProcess, Simulator
+from tests.support.keys import agent_key_config
 
 SPEEDUP = 4.0
 SPACING_M = 40.0
@@ -104,6 +105,7 @@ class FlyingFleet:
                     "sensorTopic": self.topics["sensors"],
                     "rate": 200,
                     "environmentTemp": 21.5,
+                    "keyFile": agent_key_config(drone_id)["keyFile"],  # it signs with its drone's key
                 }
             )
         )
