@@ -89,7 +89,7 @@ class Bridge:
             records = load_records(writer_conn)
         except redis.RedisError as exc:
             raise BridgeStartError(f"cannot reach Redis at {cfg.redis_url}: {exc}") from None
-        hook = load_hook(cfg.mission_end_hook)
+        hook = load_hook(cfg.mission_end_hook) if cfg.mission_end_hook else None
         try:
             auth = BridgeAuth(Keystore(cfg.keystore), fleet.max_clock_skew_ms)
         except KeyFileError as exc:
@@ -99,7 +99,7 @@ class Bridge:
 
         self.redis_writer = RedisWriter(writer_conn, self.counters, on_state_lost=self._redis_lost_state)
         self.db_writer = DbWriter(self.counters, cfg.db_flush_ms, cfg.retention_days, cfg.purge_period_s)
-        self.hooks = HookRunner(hook)
+        self.hooks = HookRunner(hook) if hook is not None else None
         self.updater = StatusUpdater(fleet)
         self.ingest = Ingest(
             self.updater,
@@ -114,7 +114,8 @@ class Bridge:
         )
         self.ingest.restore(records)
         for part in (self.redis_writer, self.db_writer, self.hooks, self.ingest):
-            part.start()
+            if part is not None:
+                part.start()
 
         self._context = rclpy.Context()
         init_ros(self._context)
@@ -204,7 +205,8 @@ class Bridge:
         self._spin_thread.join(5)
         shut_down(self._executor, self.node, self._context)
         self.ingest.stop()
-        self.hooks.stop()
+        if self.hooks is not None:
+            self.hooks.stop()
         self.monitor.flush_counters()
         self.redis_writer.stop()
         self.db_writer.stop()
@@ -223,6 +225,9 @@ class Bridge:
         its threads died (the process must then exit non-zero, for its supervisor to restart it)."""
         for sig in STOP_SIGNALS:
             signal.signal(sig, self.request_stop)
+        # A supervisor may start the bridge with these signals held until it handles them
+        # (agent.launch.supervisor): one that came during Django's start is handled from here.
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
         try:
             self.start()
             calm_gc()  # after start: Django, rclpy and the restored fleet are loaded by now
