@@ -79,8 +79,13 @@ def b64decode(text: str) -> bytes:
     ValueError."""
     if not _BASE64URL.fullmatch(text):
         raise ValueError("not base64url: a character outside A-Z a-z 0-9 - _")
+    return _unpadded(text.encode())
+
+
+def _unpadded(text: bytes) -> bytes:
+    """Base64url of characters already known to be of its alphabet; raises ValueError."""
     try:
-        return base64.urlsafe_b64decode(text + "=" * (-len(text) % 4))
+        return base64.urlsafe_b64decode(text + b"=" * (-len(text) % 4))
     except (binascii.Error, ValueError) as exc:
         raise ValueError(f"not base64url: {exc}") from None
 
@@ -238,7 +243,7 @@ class Verifier:
         if key is None:
             raise Refused("unknown_key", f"no key {key_id!r} is provisioned", key_id)
         try:
-            signature = b64decode(header[4].decode())
+            signature = _unpadded(header[4])  # its alphabet checked by _HEADER
         except ValueError as exc:
             raise Refused("bad_envelope", f"signature {exc}", key_id) from None
         body = raw[end + 1 :]
