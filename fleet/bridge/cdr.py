@@ -15,11 +15,12 @@ payload over the size limit is dropped before it is decoded at all.
 from __future__ import annotations
 
 from agent.protocol import schemas
+from agent.protocol.signing import MAX_HEADER_BYTES
 from fleet.bridge.intake import Dropped
 
 _HEADER = 4
 #: The envelope line (agent/protocol/signing.py) comes on top of a body of ``MAX_MESSAGE_BYTES``.
-MAX_DATA_BYTES = schemas.MAX_MESSAGE_BYTES + 512
+MAX_DATA_BYTES = schemas.MAX_MESSAGE_BYTES + MAX_HEADER_BYTES
 _ORDER = {b"\x00\x01": "little", b"\x00\x00": "big"}
 
 
