@@ -42,6 +42,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import (
     PYTHON,
     Child,
+    bench_keystore,
     bridge_env,
     create_user,
     free_port,
@@ -70,9 +71,13 @@ class Fleet:
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from std_msgs.msg import String
 
+        from agent.protocol.keystore import Keystore
+        from agent.protocol.signing import Signer, body_of
         from tests.ros_probe import fake_telemetry
 
         self._fake, self._String = fake_telemetry, String
+        self._keystore, self._Signer, self._body_of = Keystore(bench_keystore()), Signer, body_of
+        self._signers: dict[str, Any] = {}
         self.node = rclpy.create_node(f"bench_missions_{uuid.uuid4().hex[:6]}")
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=100)
         self.pub = self.node.create_publisher(String, topics["telem"], qos)
@@ -95,12 +100,19 @@ class Fleet:
             for index, drone_id in enumerate(list(self.ids)):
                 message = self._fake(drone_id, 40.0 + index * 1e-4, -8.0)
                 message.update({"armed": False, "landed_state": "on_ground", "flight_mode": "ready"})
-                self.pub.publish(self._String(data=json.dumps(message)))
+                sealed = self._signer(drone_id).seal("telemetry", json.dumps(message))
+                self.pub.publish(self._String(data=sealed))
             time.sleep(0.5)
+
+    def _signer(self, drone_id: str) -> Any:
+        """Signs as ``drone_id``'s agent would, with its key from the bridge's keystore."""
+        if drone_id not in self._signers:
+            self._signers[drone_id] = self._Signer(self._keystore.ensure_drone_key(drone_id)[0])
+        return self._signers[drone_id]
 
     def _command(self, message: Any) -> None:
         arrived = time.monotonic()
-        body = json.loads(message.data)
+        body = json.loads(self._body_of(message.data))  # signed by the bridge; timing is measured, not trust
         with self._lock:
             self.commands.setdefault(body["droneId"], []).append((arrived, body["cmd"]))
 

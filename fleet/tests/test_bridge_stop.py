@@ -20,6 +20,7 @@ from agent.launch.supervisor import Child, Supervisor
 from fleet.bridge import keys
 from fleet.tests.support import unique_topics
 from tests.support.fleet import ROOT
+from tests.support.keys import run_keystore
 
 STOP_WAIT_S = 20.0
 
@@ -45,6 +46,7 @@ def test_a_stop_at_any_moment_of_start_up_ends_the_bridge_cleanly(
         **os.environ,
         "REDIS_URL": bridge_redis_url,
         "DATABASE_URL": f"sqlite:///{db}",
+        "FLEETDECK_KEYSTORE": str(run_keystore().root),
         **{f"FLEETDECK_TOPIC_{kind.upper()}": topic for kind, topic in unique_topics().items()},
     }
     out = io.StringIO()

@@ -29,6 +29,7 @@ from fleet.tests.support import BridgeProcess, migrate, unique_topics
 from missions.dsl.geo import Coordinates
 from tests.ros_probe import wait_until
 from tests.support.fleet import Agent, ManagedProcess, Simulator
+from tests.support.keys import agent_key_config
 
 SPEEDUP = 4.0
 SPACING_M = 40.0
@@ -116,6 +117,7 @@ class FlyingFleet:
                     "rate": rate_ms,
                     "environmentTemp": environment_c,
                     "heatSources": heat_sources or [],
+                    "keyFile": agent_key_config(drone_id)["keyFile"],  # it signs with its drone's key
                 }
             )
         )
