@@ -3,6 +3,7 @@ deployment has no var/ until then)."""
 
 from __future__ import annotations
 
+import os
 import stat
 from pathlib import Path
 
@@ -18,3 +19,20 @@ def test_the_schedule_file_directory_is_made_private_when_missing(tmp_path: Path
         assert any(where.iterdir()), "the schedule was written there"
     finally:
         scheduler.close()
+
+
+def test_the_schedule_files_are_private_under_a_permissive_umask(tmp_path: Path) -> None:
+    where = tmp_path / "var"
+    previous = os.umask(0o022)
+    try:
+        scheduler = PrivateScheduler(
+            app=app, schedule_filename=str(where / "celerybeat-schedule"), lazy=False
+        )
+        try:
+            scheduler.sync()
+        finally:
+            scheduler.close()
+    finally:
+        os.umask(previous)
+    modes = {path.name: stat.S_IMODE(path.stat().st_mode) for path in where.iterdir()}
+    assert modes and set(modes.values()) == {0o600}, modes
