@@ -115,6 +115,10 @@ class CommandCore:
             self.counters["unreadable_command"] += 1
             log.warning("%s - Dropped an unreadable command: invalid JSON: %s", self.drone_id, exc)
             return
+        except RecursionError:  # nested deeper than the parser's stack: far beyond any command
+            self.counters["unreadable_command"] += 1
+            log.warning("%s - Dropped an unreadable command: nested too deeply", self.drone_id)
+            return
         drone = obj.get("droneId") if isinstance(obj, dict) else None
         if not isinstance(drone, str):
             self.counters["unaddressed_command"] += 1

@@ -95,6 +95,25 @@ def test_an_oversized_message_is_dropped_unread(rig: Rig) -> None:
     assert rig.core.counters["unaddressed_command"] == 1
 
 
+def test_nesting_deeper_than_the_parser_can_go_is_dropped_and_counted(
+    rig: Rig, caplog: pytest.LogCaptureFixture
+) -> None:
+    with caplog.at_level(logging.WARNING):
+        rig.core.handle_raw_command("[" * 20_000 + "]" * 20_000)
+    assert rig.states() == []
+    assert rig.core.counters["unreadable_command"] == 1
+    assert "nested too deeply" in caplog.text
+
+
+def test_deep_nesting_in_a_command_for_us_fails_naming_it(rig: Rig) -> None:
+    deep = "[" * 900 + "]" * 900
+    rig.core.handle_raw_command(
+        f'{{"droneId": "drone01", "timestamp": 1, "cmdId": "d", "mode": "action", "cmd": "arm", "x": {deep}}}'
+    )
+    assert rig.states() == [("arm", "failure")]
+    assert "nest" in rig.last()["reason"]
+
+
 def test_a_cmd_id_that_is_itself_invalid_is_not_echoed(rig: Rig) -> None:
     _send_raw(rig, {"droneId": "drone01", "timestamp": 1, "mode": "action", "cmd": "arm", "cmdId": 7})
     assert rig.states() == [("arm", "failure")]
