@@ -1,6 +1,6 @@
-"""The drone agent's configuration: seed Table 4.1 plus the ground-link keys, read from YAML.
+"""The drone agent's configuration (the keys of docs/agent.md), read from YAML.
 
-A file may set any subset of the keys; the rest keep their defaults (seed §4.1.2). Everything is
+A file may set any subset of the keys; the rest keep their defaults. Everything is
 validated against :data:`CONFIG_SCHEMA` before the agent touches the flight controller, so a typo
 ("telemetryRate") or a dangerous value (a negative takeoff altitude) stops the agent at start with
 one line naming the file and the key, instead of surfacing mid-flight.
@@ -21,7 +21,7 @@ from agent.yamlfile import read_yaml
 _TOPIC = {"type": "string", "pattern": r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$"}
 
 #: Connection strings accepted for ``port``: udp://[host][:port], tcp://host:port,
-#: serial:///dev/device[:baud] (seed §4.1.2).
+#: serial:///dev/device[:baud] (MAVSDK's URL forms).
 PORT_PATTERN = (
     r"^(udp://[A-Za-z0-9_.-]*(:[0-9]{1,5})?"
     r"|tcp://[A-Za-z0-9_.-]+:[0-9]{1,5}"

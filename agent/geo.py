@@ -1,4 +1,4 @@
-"""Coordinate utilities of the command core (seed §4.1.2, equations 4.1-4.3).
+"""Coordinate utilities of the command core: distance, bearing and destination on a sphere.
 
 Spherical-Earth formulas: over the few kilometres a drone flies in one command their error is far
 below GPS noise, and they need no geodesy library on the companion computer. Angles are degrees,

@@ -1,4 +1,4 @@
-"""Telemetry messages (seed Table 4.7 / Example 19) built from a :class:`VehicleState`.
+"""Telemetry messages (docs/messages.md, topic ``/telem``) built from a :class:`VehicleState`.
 
 Only the fields the ground uses leave the drone; health checks are grouped into the ``healthFail``
 list (empty when all pass) and the velocity is reduced to its norm, ``speed``.

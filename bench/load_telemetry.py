@@ -1,7 +1,7 @@
 """Load generator: telemetry of N synthetic drones at 5 Hz on ROS 2 (no agents, no simulator).
 
-One publisher, messages spread evenly over time; each message is a valid telemetry message (seed
-Example 19) plus ``sentNs``, the wall clock at publish time in ns, so a consumer can measure
+One publisher, messages spread evenly over time; each message is a valid telemetry message
+(docs/messages.md) plus ``sentNs``, the wall clock at publish time in ns, so a consumer can measure
 latency. Prints one JSON line with what it published. Not a test.
 
 It publishes each message already serialized (:func:`cdr_string`, the bytes rclpy makes of a

@@ -11,7 +11,7 @@ from django.db import models
 
 
 class EventLog(models.Model):
-    """One line of the drone event log (seed Example 24) plus its source, for the audit trail."""
+    """One line of the drone event log (docs/reference.md) plus its source, for the audit trail."""
 
     class Level(models.TextChoices):
         DEBUG = "DEBUG"

@@ -1,4 +1,4 @@
-"""Commands, priority rules (seed §4.1.3) and bad input, through ROS 2 against the real simulator."""
+"""Commands, priority rules (docs/agent.md) and bad input, through ROS 2 against the real simulator."""
 
 from __future__ import annotations
 

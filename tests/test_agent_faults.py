@@ -1,4 +1,4 @@
-"""Faults injected into the real simulator, seen through the real agent over ROS 2 (issue 2 §2-3)."""
+"""Faults injected into the real simulator, seen through the real agent over ROS 2."""
 
 from __future__ import annotations
 

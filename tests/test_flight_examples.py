@@ -1,4 +1,4 @@
-"""The seed's two validation flights (§4.3.5, Examples 29 and 30) through ROS 2, on both autopilots.
+"""The two validation flights (docs/reference.md) through ROS 2, on both autopilots.
 
 Each test starts the real simulator and the real agent, sends the commands of the example as a ground
 would, and checks the status sequence and — against the simulator's ground truth — the path.
@@ -35,7 +35,7 @@ def fly_move(probe, sim, **params) -> dict:
     return start["coords"]
 
 
-def test_first_flight_of_example_29(tmp_path, autopilot):
+def test_first_validation_flight(tmp_path, autopilot):
     with flying_stack(tmp_path, autopilot, drone_id=DRONE) as (sim, _agent, probe):
         home = sim.truth()
         refused = probe.send(DRONE, "takeoff")
@@ -87,7 +87,7 @@ def test_first_flight_of_example_29(tmp_path, autopilot):
             assert "failure" not in probe.states_of(cmd)
 
 
-def test_second_flight_of_example_30(tmp_path, autopilot):
+def test_second_validation_flight(tmp_path, autopilot):
     with flying_stack(tmp_path, autopilot, drone_id=DRONE) as (sim, _agent, probe):
         arm = probe.send(DRONE, "arm")
         probe.wait_state(arm, "success", 15)

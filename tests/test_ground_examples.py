@@ -1,5 +1,5 @@
-"""The ground station end to end (issue 3 §5): the seed's flights and the fleet monitors through the
-REST API and the websocket, with every piece real.
+"""The ground station end to end: the validation flights (docs/reference.md) and the fleet monitors
+through the REST API and the websocket, with every piece real.
 
 One module-wide ground station (:class:`tests.support.ground.GroundStation`: ``manage.py
 fleet_bridge`` and daphne on one migrated SQLite file and one Redis database of the run's private
@@ -40,7 +40,7 @@ BRIDGE_ENV = {
     "FLEETDECK_MONITOR_PERIOD_MS": "100",
     "FLEETDECK_HEARTBEAT_PERIOD_MS": "200",
 }
-#: The return of Example 29 lasts longer than the default cap of ``?timeout=``.
+#: The return of the first validation flight lasts longer than the default cap of ``?timeout=``.
 WEB_ENV = {"FLEETDECK_CMD_WAIT_MAX_S": "180"}
 OPERATOR, VIEWER = "e2e-operator", "e2e-viewer"
 #: How close the simulator's vehicle ends to a move's target (the agent's acceptance radius is 0.5 m).
@@ -201,10 +201,10 @@ def assert_api_position_is_truth(api: Api, sim: Simulator, tolerance_m: float = 
     return truth
 
 
-# -- Example 29 ------------------------------------------------------------------------------------
+# -- the first validation flight -------------------------------------------------------------------
 
 
-def test_the_first_flight_of_example_29_through_the_rest_api(
+def test_the_first_validation_flight_through_the_rest_api(
     drone: DroneSide, operator: Api, viewer: Api
 ) -> None:
     sim = drone.sim
@@ -228,7 +228,7 @@ def test_the_first_flight_of_example_29_through_the_rest_api(
         seen = len(log_texts(viewer.log_lines(DRONE), DRONE))
         finish = operator.status(DRONE, command("move", **params), "end", 60)
         assert finish["state"] == "finish", finish
-        # The agent reports the move's target, which the log shows as in seed Example 29.
+        # The agent reports the move's target, which the log shows (docs/reference.md).
         texts = new_log_texts(viewer, seen, "Finish move to ")
         start = next((m for t in texts if (m := MOVE_TARGET.fullmatch(t))), None)
         assert start is not None, f"no 'Start move to <target>' line in {texts}"
@@ -283,7 +283,7 @@ def test_the_first_flight_of_example_29_through_the_rest_api(
     assert all(t.endswith(f"(by token {OPERATOR})") for t in sent), sent
 
 
-# -- Example 30's cancel ---------------------------------------------------------------------------
+# -- the second validation flight's cancel ---------------------------------------------------------
 
 
 def test_a_cancel_through_the_api_cancels_the_landing_and_the_drone_holds(

@@ -105,7 +105,7 @@ class OffboardSetpoint(Command):
     setpoint: Setpoint
 
 
-#: Wire parameter → Setpoint field, per offboard command (units as seed Table 4.3).
+#: Wire parameter → Setpoint field, per offboard command (units as docs/messages.md).
 _SETPOINT_FIELDS: dict[str, dict[str, str]] = {
     "position_ned": {"north": "north_m", "east": "east_m", "down": "down_m", "yaw": "yaw_deg"},
     "velocity_ned": {"north": "north_mps", "east": "east_mps", "down": "down_mps", "yaw": "yaw_deg"},
@@ -125,7 +125,7 @@ _SETPOINT_FIELDS: dict[str, dict[str, str]] = {
 }
 
 #: Offboard commands that have an end condition: they are "cancelled"/"finished", the others
-#: are only ever "stopped" (seed Table 4.5).
+#: are only ever "stopped" (docs/reference.md).
 OFFBOARD_WITH_TARGET = ("position_ned",)
 
 

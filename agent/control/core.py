@@ -1,11 +1,11 @@
-"""The command core: priority rules, completion tracking and system events (seed §4.1.3-4.1.4).
+"""The command core: priority rules, completion tracking and system events (docs/agent.md, docs/reference.md).
 
 :class:`CommandCore` is pure logic over a :class:`~agent.mavlink.driver.FlightController` and a
 ``publish`` callable; it has no thread and no ROS. One caller (the command worker) feeds it raw
 command and heartbeat messages and calls :meth:`CommandCore.tick` about 20 times a second, so all
 its state is touched by one thread and no lock is needed.
 
-Priority rules, as the seed and the issue set them:
+Priority rules:
 
 * a new command cancels the running one (``cancel``, or ``stop`` for open-ended offboard commands)
   once the flight controller has accepted the new one; a refused command changes nothing;
@@ -295,7 +295,7 @@ class CommandCore:
         running.turn_step += 1
 
     def _offboard(self, cmd: c.OffboardSetpoint, state: VehicleState) -> None:
-        """Send a setpoint, starting offboard first when it is not active (seed §4.1.3)."""
+        """Send a setpoint, starting offboard first when it is not active."""
         active = self._expected == "offboard" and state.flight_mode == "offboard"
         call = self.fc.set_setpoint if active else self.fc.start_offboard
         if not self._call(cmd, call, cmd.setpoint):

@@ -1,4 +1,4 @@
-"""Status messages (seed §4.1.4, Tables 4.5 and 4.6) and the one log line that goes with each.
+"""Status messages (docs/messages.md, docs/reference.md) and the one log line that goes with each.
 
 Every status about a command echoes the command's ``cmdId`` when it had one, so the ground matches
 completion without guessing from the command name.
@@ -10,7 +10,7 @@ from typing import Any
 
 from agent.protocol import now_ms
 
-#: What the log calls each command ("Start go to ...", as seed Examples 29-30).
+#: What the log calls each command ("Start go to ...", docs/reference.md, the event log).
 _LOG_NAMES = {
     "goto": "go to",
     "return": "return to launch",

@@ -1,4 +1,4 @@
-"""Completion rules of the status tracker (seed §4.1.3 "Command completion", Table 4.5).
+"""Completion rules of the status tracker (docs/reference.md, what the agent does with a command).
 
 The flight controller only acknowledges that it accepted a command; whether the manoeuvre is done
 is decided here from :class:`VehicleState` snapshots, identically for PX4 and ArduPilot.
@@ -25,7 +25,7 @@ TURN_STEP_LEAD_DEG = 30.0
 #: A goto/move queued during a takeoff starts once the climb reaches this fraction of the target
 #: (ArduPilot abandons a takeoff when it receives a position target, see the ArduPilot notes).
 QUEUED_START_FRACTION = 0.95
-#: A land/return finishes at the disarm that follows touchdown (seed Example 30: "Auto disarmed",
+#: A land/return finishes at the disarm that follows touchdown (the log reads "Auto disarmed",
 #: then "Finish land"); if the autopilot never disarms by itself it finishes after this long on
 #: the ground (PX4 COM_DISARM_LAND may be off; ArduPilot disarms ~2 s after touchdown).
 ON_GROUND_SETTLE_S = 10.0
@@ -59,7 +59,7 @@ class Tracked:
 
     @property
     def coords(self) -> dict[str, float] | None:
-        """The target as the status's ``coords`` (seed Example 16)."""
+        """The target as the status's ``coords`` (docs/messages.md)."""
         if self.target is None:
             return None
         return {"lat": self.target.lat_deg, "lon": self.target.lon_deg, "alt": self.target.alt_amsl_m}

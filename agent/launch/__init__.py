@@ -1,2 +1,2 @@
-"""Fleet launcher (seed §4.3.4): one simulator for every vehicle, one agent per drone, optional
+"""Fleet launcher (docs/agent.md): one simulator for every vehicle, one agent per drone, optional
 sensors; ``python -m agent.launch``."""

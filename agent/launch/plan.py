@@ -1,4 +1,4 @@
-"""What the launcher will start, computed from a fleet file (seed Example 27) or ``-n N``.
+"""What the launcher will start, computed from a fleet file (docs/simulator.md) or ``-n N``.
 
 Pure logic, no processes: the fleet file is validated here -- the ``simulator`` part with the
 simulator's own parser, the ``fleetman`` part with the agent's -- so a typo is reported before
@@ -72,7 +72,7 @@ class FleetPlan:
 
 
 def drone_id_for(index: int, count: int) -> str:
-    """``drone01``, ``drone02`` ... (three digits from 100 drones up), as the seed names them."""
+    """``drone01``, ``drone02`` ... (three digits from 100 drones up)."""
     return f"drone{index + 1:0{max(2, len(str(count)))}d}"
 
 
@@ -215,7 +215,7 @@ def plan_default(
     udp_base: int = DEFAULT_UDP_BASE,
     tcp_base: int = DEFAULT_TCP_BASE,
 ) -> FleetPlan:
-    """``-n N``: N drones a few metres apart near the seed's default coordinates, agent defaults."""
+    """``-n N``: N drones a few metres apart near the default spawn, agent defaults."""
     _check_ports(count, udp_base, tcp_base)
     entries = []
     for index in range(count):
@@ -225,7 +225,7 @@ def plan_default(
 
 
 def sensor_config(drone: DronePlan) -> dict[str, Any]:
-    """The ``--sensor`` temperature sensor of a drone (seed Example 21 keys), with one heat source
+    """The ``--sensor`` temperature sensor of a drone (``agent.sensors.config`` keys), with one heat source
     near its spawn so that readings change when it flies."""
     lat, lon = destination(drone.lat, drone.lon, 45.0, SENSOR_HEAT_OFFSET_M)
     return {

@@ -1,6 +1,6 @@
 """The agent's ``port`` setting, parsed and opened as a pymavlink connection.
 
-The URL forms are MAVSDK's (seed §4.1.2): ``udp://[host][:port]`` listens on a local UDP port the way
+The URL forms are MAVSDK's: ``udp://[host][:port]`` listens on a local UDP port the way
 PX4 SITL's companion link expects, ``tcp://host:port`` connects to a TCP server (ArduPilot SITL's
 convention) and ``serial:///dev/ttyACM0[:baud]`` opens a serial device. Parsing is separate from
 opening so a bad URL is refused before anything touches the network.

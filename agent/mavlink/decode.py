@@ -31,7 +31,7 @@ SENSOR_PREARM_CHECK = 0x10000000
 EKF_POS_HORIZ_REL = 8
 EKF_POS_HORIZ_ABS = 16
 
-#: SYS_STATUS sensor bit -> seed Table 4.7 failure name.
+#: SYS_STATUS sensor bit -> telemetry ``healthFail`` name (docs/messages.md).
 _SENSOR_FAILURES = (
     (SENSOR_3D_GYRO, "gyrometer"),
     (SENSOR_3D_ACCEL, "accelerometer"),

@@ -1,7 +1,7 @@
 """The contract between the agent's command core and a flight-controller driver.
 
 A driver (``px4.py``, ``ardupilot.py``) speaks one autopilot's documented MAVLink interface; the core
-(``agent/control``) applies the seed's priority and completion rules on top of it. Driver methods
+(``agent/control``) applies the priority and completion rules (docs/agent.md) on top of it. Driver methods
 send a command and return once the autopilot accepted it (COMMAND_ACK, or the mode change seen in
 HEARTBEAT where the firmware sends no ACK). They never wait for the manoeuvre to finish: completion
 is the core's job, from :class:`VehicleState` snapshots. A refusal raises :class:`CommandRejected`
@@ -39,7 +39,8 @@ class Setpoint:
     """An offboard setpoint, streamed by the driver until replaced or offboard stops.
 
     ``kind`` is one of position_ned, velocity_ned, velocity_body, attitude, attitude_rate and the
-    fields are the ones of seed Table 4.3 in their units: metres, m/s, degrees, deg/s, thrust 0..1.
+    fields are the command's parameters (docs/messages.md) in their units: metres, m/s, degrees,
+    deg/s, thrust 0..1.
     ``None`` means "no demand on this axis" (0 for velocities and rates, hold for positions/angles).
     """
 

@@ -1,4 +1,4 @@
-"""Flight-mode numbers of each autopilot and their MAVSDK-style names (seed Table 4.7).
+"""Flight-mode numbers of each autopilot and their MAVSDK-style names (telemetry ``flight_mode``).
 
 PX4 packs its mode into HEARTBEAT.custom_mode as ``main << 16 | sub << 24`` (px4_custom_mode.h);
 ArduPilot Copter uses plain numbers (its ``Mode::Number``). The names are

@@ -1,4 +1,4 @@
-"""Offboard setpoints (seed Table 4.3) as the fields of the MAVLink messages that carry them.
+"""Offboard setpoints (docs/messages.md) as the fields of the MAVLink messages that carry them.
 
 Pure functions: a :class:`~agent.mavlink.driver.Setpoint` plus "where the vehicle is now" becomes a
 :class:`LocalTarget` (SET_POSITION_TARGET_LOCAL_NED) or an :class:`AttitudeTarget`

@@ -1,4 +1,4 @@
-"""JSON Schemas of the messages exchanged between the drones and the ground (seed §4.1.3-4.1.6).
+"""JSON Schemas of the messages exchanged between the drones and the ground (docs/messages.md).
 
 This module is the single definition of the wire format: the agent validates the commands it
 receives with it and the ground validates API input and bridge traffic with it. Every message is a
@@ -40,9 +40,9 @@ COMMAND_MODES: dict[str, str] = {
     **{c: "custom" for c in CUSTOM_COMMANDS},
 }
 
-#: Command states (seed Table 4.5).
+#: Command states (docs/messages.md, topic ``/status``).
 COMMAND_STATES = ("start", "stop", "cancel", "finish", "queued", "success", "failure")
-#: System states (seed Table 4.6) plus ``link_loss``: the ground fell silent and the agent acted.
+#: System states: what happened without a command; ``link_loss``: the ground fell silent and the agent acted.
 SYSTEM_STATES = (
     "connect",
     "disconnect",

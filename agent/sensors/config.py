@@ -1,6 +1,6 @@
-"""Configuration of the temperature sensor (seed Example 21), validated against a schema.
+"""Configuration of the temperature sensor, validated against a schema.
 
-Keys keep the seed's spelling (``droneId``, ``telemTopic``, ``sensorTopic``, ``rate`` in ms,
+Keys are camelCase like the agent's (``droneId``, ``telemTopic``, ``sensorTopic``, ``rate`` in ms,
 ``environmentTemp``, ``heatSources``); only ``droneId`` is required. A bad file stops the sensor at
 start with one line naming the file and the key.
 """

@@ -1,9 +1,9 @@
-"""The temperature field of seed Example 21: heat sources with a linear fall-off.
+"""The simulated temperature field: heat sources with a linear fall-off.
 
 Pure and I/O-free so it can be tested with numbers. Each source is ``temp`` at its centre and falls
 linearly to the environment temperature at ``radius``; outside every radius the reading is the
 environment's, and where sources overlap the hottest wins. Not a fire model -- a stand-in that lets
-missions react to a sensor (seed §4.1.6).
+missions react to a sensor.
 """
 
 from __future__ import annotations

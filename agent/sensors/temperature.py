@@ -1,4 +1,4 @@
-"""Simulated temperature sensor node (seed §4.1.6, Example 21).
+"""Simulated temperature sensor node.
 
 ``python -m agent.sensors.temperature -c sensor.yml`` follows one drone's telemetry and publishes,
 every ``rate`` ms, the temperature at its last known position on the sensor topic as
@@ -105,9 +105,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: exit status 2 and one line on a bad configuration, 0 on Ctrl-C or SIGTERM."""
     parser = argparse.ArgumentParser(
         prog="python -m agent.sensors.temperature",
-        description="Simulated temperature sensor (seed Example 21).",
+        description="Simulated temperature sensor.",
     )
-    parser.add_argument("-c", "--config", required=True, help="YAML file with the keys of seed Example 21")
+    parser.add_argument(
+        "-c",
+        "--config",
+        required=True,
+        help="YAML file: droneId, telemTopic, sensorTopic, rate, environmentTemp, heatSources",
+    )
     args = parser.parse_args(argv)
     try:
         config = load_sensor_config(args.config)

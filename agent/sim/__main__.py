@@ -23,7 +23,7 @@ from agent.sim.server import Simulator
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m agent.sim", description=__doc__)
-    p.add_argument("-c", "--config", help="fleet file (seed Example 27 shape); its simulator parts are read")
+    p.add_argument("-c", "--config", help="fleet file (docs/simulator.md); its simulator parts are read")
     p.add_argument(
         "-n", type=int, default=None, help="number of vehicles when no fleet file is given (default 1)"
     )

@@ -1,6 +1,6 @@
 """Battery level: drains linearly with time armed and with distance flown.
 
-Mimics jMAVSim when configured so (seed §5.4.2): linear drain over ``full_drain_s`` once armed,
+Mimics jMAVSim when configured so: linear drain over ``full_drain_s`` once armed,
 never below ``floor_fraction``, back to full after landing and disarming. A ``battery_drop`` fault
 sets the level directly; the floor does not undo it.
 """

@@ -1,8 +1,8 @@
 """Simulator configuration: the schema, its defaults and a strict parser.
 
 A bad value raises :class:`ConfigError` naming the key path (``[1].simulator.battery.floor_fraction``)
-so ``python -m agent.sim`` can exit 2 with one line instead of a traceback. The fleet file is shaped
-like seed Example 27: a list of ``{simulator: {...}, fleetman: {...}}``; only ``simulator`` is read.
+so ``python -m agent.sim`` can exit 2 with one line instead of a traceback. The fleet file (docs/simulator.md)
+is a list of ``{simulator: {...}, fleetman: {...}}``; only ``simulator`` is read.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ FAULT_TYPES = (
 )
 HEALTH_CHECKS = ("gyro", "accel", "mag", "baro", "gps", "battery", "rc", "ekf", "motors")
 
-#: Seed Example 27 default spawn (near Instituto de Telecomunicações, Aveiro).
+#: Default spawn (near Instituto de Telecomunicações, Aveiro).
 DEFAULT_LAT = 40.633490
 DEFAULT_LON = -8.660815
 DEFAULT_ALT = 8.2
@@ -48,7 +48,7 @@ class BatteryConfig:
     full_drain_s: float = 1200.0
     #: The level never drops below this fraction while draining (jMAVSim default: 0.51).
     floor_fraction: float = 0.0
-    #: Fraction drained per metre travelled (seed §5.4.2 speculates 0.0002).
+    #: Fraction drained per metre travelled (0.0002 drains 20 % over a kilometre).
     drain_per_m: float = 0.0
     #: Back to ``start_fraction`` once landed and disarmed, as jMAVSim does.
     reset_after_landing: bool = False
@@ -56,7 +56,7 @@ class BatteryConfig:
     cells: int = 4
 
 
-#: ``battery: {preset: jmavsim}`` gives jMAVSim's stock behaviour (seed §5.4.2).
+#: ``battery: {preset: jmavsim}`` gives jMAVSim's stock behaviour.
 BATTERY_PRESETS = {
     "jmavsim": BatteryConfig(full_drain_s=60.0, floor_fraction=0.51, reset_after_landing=True),
     "seed_mission": BatteryConfig(full_drain_s=180.0, floor_fraction=0.38, reset_after_landing=True),
@@ -274,7 +274,7 @@ def default_spawn(index: int, lat: float = DEFAULT_LAT, lon: float = DEFAULT_LON
 
 
 def load_fleet(path: str | Path, default_autopilot: str = "px4") -> tuple[VehicleConfig, ...]:
-    """Read the ``simulator`` part of every entry of a fleet file (seed Example 27)."""
+    """Read the ``simulator`` part of every entry of a fleet file (docs/simulator.md)."""
     p = Path(path)
     raw = read_yaml(p, ConfigError)
     if not isinstance(raw, list) or not raw:

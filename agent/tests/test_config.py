@@ -1,4 +1,4 @@
-"""Agent configuration: seed Table 4.1 defaults, partial files, and every kind of bad file."""
+"""Agent configuration: the defaults of docs/agent.md, partial files, and every kind of bad file."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ def _write(tmp_path: Path, text: str) -> Path:
     return path
 
 
-def test_it_uses_the_seed_defaults_without_a_file() -> None:
+def test_it_uses_the_documented_defaults_without_a_file() -> None:
     config = load_config(None)
     assert config.port == "udp://:14540"
     assert (config.telemetry_topic, config.command_topic, config.status_topic) == (
@@ -35,7 +35,7 @@ def test_it_uses_the_seed_defaults_without_a_file() -> None:
     assert config.connect_timeout_s == 10.0
 
 
-def test_the_seed_example_5_file_loads(tmp_path: Path) -> None:
+def test_a_file_setting_every_original_key_loads(tmp_path: Path) -> None:
     path = _write(
         tmp_path,
         "port: serial:///dev/ttyACM0\ntelemetryTopic: /telem\ncommandTopic: /cmd\nstatusTopic: /status\n"

@@ -1,4 +1,4 @@
-"""Telemetry messages (seed Table 4.7 / Example 19) validate against the wire schema."""
+"""Telemetry messages (docs/messages.md) validate against the wire schema."""
 
 from __future__ import annotations
 

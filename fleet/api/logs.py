@@ -1,6 +1,7 @@
-"""``GET /api/drones/logs``: event-log rows (fleet.models.EventLog) as the seed's text lines.
+"""``GET /api/drones/logs``: event-log rows (fleet.models.EventLog) as text lines
+(docs/reference.md, the event log).
 
-Only the seed's levels (info, warn, error) are served; a ground event without a drone is shown
+Only the levels info, warn and error are served; a ground event without a drone is shown
 under the name ``ground``. Times are shown in ``settings.TIME_ZONE``.
 """
 

@@ -1,4 +1,4 @@
-"""The plain-text renderer of ``GET /api/drones/logs`` (seed Example 24: the log as text)."""
+"""The plain-text renderer of ``GET /api/drones/logs`` (the log as text, docs/reference.md)."""
 
 from __future__ import annotations
 

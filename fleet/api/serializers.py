@@ -22,7 +22,7 @@ from fleet.domain import errors as domain_errors
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.drone import DroneState, ErrorCode, WarningCode
 
-#: The sections of a drone document (seed Table 4.9 ``data``).
+#: The sections of a drone document (the ``data`` query parameter).
 DATA_SECTIONS = ("info", "telem", "sensors")
 SENSOR_TYPE_PATTERN = SENSOR_SCHEMA["properties"]["type"]["pattern"]
 #: Choices of the enumerations, named in the schema by SPECTACULAR_SETTINGS["ENUM_NAME_OVERRIDES"].
@@ -131,7 +131,7 @@ class CurrentCommandSerializer(serializers.Serializer):
 
 
 class DroneInfoSerializer(serializers.Serializer):
-    """What the ground knows about the drone besides its telemetry (seed Example 23 `info`)."""
+    """What the ground knows about the drone besides its telemetry (`info`)."""
 
     droneId = serializers.CharField()
     state = serializers.ChoiceField(choices=DRONE_STATES)
@@ -156,7 +156,7 @@ class SensorReadingSerializer(serializers.Serializer):
 
 
 class DroneSerializer(serializers.Serializer):
-    """One drone (seed Example 23); the sections not asked for with `data` are left out."""
+    """One drone; the sections not asked for with `data` are left out."""
 
     info = DroneInfoSerializer(source="drone.info", required=False)
     telem = TelemetryField(source="telemetry", allow_null=True, required=False)

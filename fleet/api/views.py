@@ -1,4 +1,4 @@
-"""The drones endpoints (seed Tables 4.9-4.12): authorise, parse, delegate, serialise.
+"""The drones endpoints (docs/api.md): authorise, parse, delegate, serialise.
 
 Reads go to the fleet client (Redis, written by the bridge), commands through
 :func:`fleet.api.commands.submit_command`, the log to the event-log table. Every error is raised
@@ -69,7 +69,7 @@ def _text_errors(*codes: int) -> dict[tuple[int, str], OpenApiResponse]:
 @extend_schema_view(
     list=extend_schema(
         summary="List the drones",
-        description="Every drone the ground station knows that matches the filters (seed Table 4.9).",
+        description="Every drone the ground station knows that matches the filters.",
         parameters=[s.DroneListQuery],
         responses={
             200: OpenApiResponse(s.DroneSerializer(many=True), "The matching drones, by id."),
@@ -78,7 +78,7 @@ def _text_errors(*codes: int) -> dict[tuple[int, str], OpenApiResponse]:
     ),
     retrieve=extend_schema(
         summary="One drone",
-        description="The drone's data (seed Table 4.10).",
+        description="The drone's data.",
         parameters=[_DRONE_ID, s.DroneDataQuery],
         responses={
             200: OpenApiResponse(s.DroneSerializer, "The drone."),
@@ -116,7 +116,7 @@ class DroneViewSet(viewsets.ViewSet):
 
     @extend_schema(
         summary="Send a command",
-        description="Submit a command to the drone (seed Table 4.11). 200 means the ground sent it, "
+        description="Submit a command to the drone. 200 means the ground sent it, "
         "not that the drone executed it: follow its `cmdId` in the statuses, or pass `wait`. "
         "`return` is accepted in every state, also from a drone on a mission.",
         parameters=[_DRONE_ID, s.CommandQuery],
@@ -164,8 +164,8 @@ class DroneViewSet(viewsets.ViewSet):
 
     @extend_schema(
         summary="Read the event log",
-        description="The drones' event log as plain text, one line per event, oldest first, in the "
-        "seed's format (Table 4.12, Example 24): `2021-01-24 17:04:15,369 INFO drone01 - Registered`.",
+        description="The drones' event log as plain text, one line per event, oldest first: "
+        "`2021-01-24 17:04:15,369 INFO drone01 - Registered`.",
         parameters=[s.LogQuery],
         responses={
             (200, "text/plain"): OpenApiResponse(OpenApiTypes.STR, "The log lines."),

@@ -1,4 +1,4 @@
-"""Whether the ground sends a command to a drone now (seed §4.2.4 "Sending commands", issue 3 §2).
+"""Whether the ground sends a command to a drone now (docs/reference.md).
 
 One function per question, raising the typed errors of :mod:`fleet.domain.errors`; the REST layer
 maps them to 404/409 in one place, the mission side to its causes. The command itself must already be
@@ -42,15 +42,15 @@ def check_command(
     Rules, in order:
 
     1. no such drone → :class:`DroneNotFound` (404), whatever the command;
-    2. ``return`` → admitted, always (seed: the failsafe that can always be executed);
+    2. ``return`` → admitted, always: bringing a drone home must stay possible;
     3. timed out — state ``unknown``, or silent for longer than ``drone_timeout_ms`` when the
        caller passes the clock (the record may predate the monitor's next tick) →
        :class:`DroneTimedOut`;
     4. state ``error`` → :class:`DroneInErrorState`, naming the errors;
     5. state ``manual`` → :class:`DroneInManualMode`;
     6. assigned to a mission and the source is not that mission → :class:`DroneAssignedToMission`;
-    7. a mission commanding a drone it was not assigned → :class:`DroneNotInMission` (seed §5.2.4:
-       "a drone has to be assigned to a mission before we can control it").
+    7. a mission commanding a drone it was not assigned → :class:`DroneNotInMission` (a drone is
+       assigned to a mission before the mission controls it).
     """
     if drone is None:
         raise DroneNotFound(f"no drone {drone_id!r} has been seen by the ground station", drone_id=drone_id)

@@ -1,12 +1,13 @@
-"""Human text of commands, command statuses, system statuses and ground events (seed Examples 24,
-29 and 30), in one table-driven place so the log, the API's ``currentCommand`` and the browser agree.
+"""Human text of commands, command statuses, system statuses and ground events (docs/reference.md,
+the event log), in one table-driven place so the log, the API's ``currentCommand`` and the browser
+agree.
 
-Shapes, taken from the seed's logs:
+Shapes:
 
 - a command is its name plus, when known, its *target* (``go to 40.633579, -8.660825 at 10.56m``),
   kept on every line so one goto can be told from the next, and its *start detail*
   (``takeoff with altitude 3.0m``), shown only when it starts or is queued and in ``currentCommand``:
-  the seed prints "Finish takeoff", "Finish return to launch" but "Finish go to <target>";
+  "Finish takeoff", "Finish return to launch" but "Finish go to <target>";
 - a command status line is ``<Verb> <command>``: "Start", "Finish", "Cancel", "Stop", "Queued",
   "Success on", "Failure on" (with ``: <reason>`` when the agent gave one);
 - ``currentCommand.description`` is the command capitalised: "Takeoff with altitude 3.0m".
@@ -23,7 +24,7 @@ from agent.protocol import schemas
 
 
 class LogLevel(StrEnum):
-    """The log levels of seed Table 4.12 (``loglevel`` filter values)."""
+    """The log levels (``loglevel`` filter values of ``GET /api/drones/logs``)."""
 
     INFO = "info"
     WARN = "warn"
@@ -50,7 +51,7 @@ COMMAND_NAMES: dict[str, str] = {
     "move": "move",
 }
 
-#: Verb of every command state of seed Table 4.5.
+#: Verb of every command state.
 COMMAND_STATE_VERBS: dict[str, str] = {
     "start": "Start",
     "stop": "Stop",
@@ -61,12 +62,12 @@ COMMAND_STATE_VERBS: dict[str, str] = {
     "failure": "Failure on",
 }
 
-#: Level of each command state: a failure is a warning (seed Example 29), the rest information.
+#: Level of each command state: a failure is a warning, the rest information.
 COMMAND_STATE_LEVELS: dict[str, LogLevel] = {
     state: LogLevel.WARN if state == "failure" else LogLevel.INFO for state in COMMAND_STATE_VERBS
 }
 
-#: Text and level of every system state of seed Table 4.6 (component ``system``).
+#: Text and level of every system state (component ``system``).
 SYSTEM_STATE_TEXT: dict[str, tuple[LogLevel, str]] = {
     "connect": (LogLevel.INFO, "Flight controller system connected"),
     "disconnect": (LogLevel.WARN, "Flight controller system disconnected"),
@@ -90,7 +91,7 @@ REGISTERED = "Registered"
 TIMED_OUT = "Stopped receiving messages from drone"
 HEALTH_CHECK_PASSED = "Passed health check"
 
-#: Text of the error and warning codes kept on a drone (seed §4.2.4).
+#: Text of the error and warning codes kept on a drone.
 ALERT_TEXT: dict[str, str] = {
     "critical_battery": "Critical battery level",
     "health_check_failed": "Failed health check",
@@ -100,7 +101,7 @@ ALERT_TEXT: dict[str, str] = {
 
 
 def _metres(value: Any) -> str:
-    # The seed prints altitudes rounded to centimetres with at least one decimal ("15.0m", "10.56m");
+    # Altitudes are printed rounded to centimetres with at least one decimal ("15.0m", "10.56m");
     # adding 0.0 turns a rounded -0.0 into 0.0.
     return f"{round(float(value), 2) + 0.0}m"
 
@@ -115,7 +116,7 @@ def _goto_target(params: Mapping[str, Any]) -> str:
 
 
 def _move_target(params: Mapping[str, Any]) -> str:
-    # The agent reports a move's progress as a goto with coordinates (seed Table 4.5); when it
+    # The agent reports a move's progress as a goto with coordinates; when it
     # names the move itself, show the coordinates if given, else the requested offsets.
     if "lat" in params and "lon" in params:
         return f" to {_coords(params)}"
@@ -148,7 +149,7 @@ _START_DETAILS: dict[str, Callable[[Mapping[str, Any]], str]] = {
 
 def status_params(status: Mapping[str, Any]) -> dict[str, Any]:
     """The describable parameters a status message carries: ``coords`` of a starting goto and
-    ``altitude`` of a starting takeoff or return (seed Examples 16, 17), as command parameters."""
+    ``altitude`` of a starting takeoff or return, as command parameters."""
     params: dict[str, Any] = {}
     if isinstance(status.get("coords"), Mapping):
         params.update({k: status["coords"][k] for k in ("lat", "lon", "alt") if k in status["coords"]})
@@ -168,7 +169,7 @@ def command_phrase(cmd: str, params: Mapping[str, Any], *, with_start_detail: bo
 
 
 def describe_command(cmd: str, params: Mapping[str, Any]) -> str:
-    """The ``currentCommand.description`` of seed Example 23: "Takeoff with altitude 3.0m"."""
+    """The ``currentCommand.description`` of ``info``: "Takeoff with altitude 3.0m"."""
     phrase = command_phrase(cmd, params, with_start_detail=True)
     return phrase[0].upper() + phrase[1:]
 
@@ -201,7 +202,7 @@ def describe_battery(code: str, fraction: float) -> str:
 
 
 def describe_health_failure(failures: list[str]) -> str:
-    """ "Failed health check: globalPos, homePos" (seed Example 24 without the list)."""
+    """ "Failed health check: globalPos, homePos"."""
     text = ALERT_TEXT["health_check_failed"]
     return f"{text}: {', '.join(failures)}" if failures else text
 
@@ -219,7 +220,7 @@ def describe_sensor_lost(sensor_type: str, silent_ms: int) -> str:
 
 
 def format_log_line(at_ms: int, level: LogLevel, drone_id: str, text: str, tz: tzinfo = UTC) -> str:
-    """One line of ``GET /api/drones/logs`` in the seed's format (Example 24):
+    """One line of ``GET /api/drones/logs`` (docs/reference.md):
     ``2021-01-24 17:04:15,369 INFO drone01 - Registered``."""
     moment = datetime.fromtimestamp(at_ms / 1000, tz)
     return f"{moment:%Y-%m-%d %H:%M:%S},{at_ms % 1000:03d} {level.name} {drone_id} - {text}"

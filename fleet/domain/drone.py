@@ -1,4 +1,5 @@
-"""The drone record the ground keeps (seed §4.2.4 "drone state data") and the rule deriving its state.
+"""The drone record the ground keeps and the rule deriving its state
+(docs/reference.md, drone states).
 
 A :class:`Drone` combines the latest telemetry, kept as the drone sent it, with what the status
 messages told: the command it executes, errors, warnings, attached sensors, the mission it works for.
@@ -16,7 +17,7 @@ from typing import Any
 
 
 class DroneState(StrEnum):
-    """Seed §4.2.4 drone states."""
+    """The drone states of docs/reference.md, as ``derive_state`` computes them."""
 
     UNKNOWN = "unknown"
     ERROR = "error"
@@ -41,7 +42,7 @@ class WarningCode(StrEnum):
 
 
 class BatteryLevel(StrEnum):
-    """Where the battery stands against the two thresholds of Table 4.8."""
+    """Where the battery stands against the two thresholds (``battery_low``, ``battery_critical``)."""
 
     OK = "ok"
     LOW = "low"
@@ -58,7 +59,7 @@ UNAVAILABLE_STATES = frozenset({DroneState.UNKNOWN, DroneState.ERROR, DroneState
 
 @dataclass
 class CommandRecord:
-    """A command the drone reported as started or queued (``currentCommand`` of Example 23)."""
+    """A command the drone reported as started or queued (``currentCommand`` of ``info``)."""
 
     cmd: str
     cmd_id: str | None
@@ -125,7 +126,7 @@ class Drone:
     timed_out: bool = False
     manual: bool = False
     current_command: CommandRecord | None = None
-    #: A goto waiting for the takeoff to finish (seed §4.1.3: only the last one is kept).
+    #: A goto waiting for the takeoff to finish (the agent keeps only the last one).
     queued_command: CommandRecord | None = None
     errors: list[ErrorCode] = field(default_factory=list)
     warnings: list[WarningCode] = field(default_factory=list)
@@ -139,8 +140,8 @@ class Drone:
 
     @property
     def assignable(self) -> bool:
-        """Free for a mission: not on one, and commandable. An active drone is assignable, as
-        ``assignableToMission: true`` with state ``active`` in seed Example 23 shows."""
+        """Free for a mission: not on one, and commandable. An active drone is assignable: a
+        mission may take a drone busy with an operator's command."""
         return self.mission_id is None and self.state not in UNAVAILABLE_STATES
 
     def add_error(self, code: ErrorCode) -> bool:
@@ -168,7 +169,7 @@ class Drone:
         return True
 
     def info(self) -> dict[str, Any]:
-        """The ``info`` object of seed Example 23 (timestamps in ms, alerts as codes)."""
+        """The ``info`` object of ``GET /api/drones/{id}`` (timestamps in ms, alerts as codes)."""
         command = self.current_command
         return {
             "droneId": self.drone_id,
@@ -191,7 +192,7 @@ class Drone:
         }
 
     def sensor_data(self) -> list[dict[str, Any]]:
-        """The ``sensors`` list of seed Example 23: the latest reading of each type."""
+        """The ``sensors`` list of ``GET /api/drones/{id}``: the latest reading of each type."""
         return [
             {"type": r.type, "timestamp": r.timestamp, "value": r.value}
             for r in sorted(self.sensors.values(), key=lambda r: r.type)
@@ -253,17 +254,17 @@ def is_airborne(telemetry: Mapping[str, Any] | None) -> bool:
 
 
 def derive_state(drone: Drone) -> DroneState:
-    """The drone state of seed §4.2.4, from the record. Rules in order, the first that holds wins:
+    """The drone state (docs/reference.md), from the record. Rules in order, the first that holds wins:
 
-    1. ``unknown`` — the drone timed out (no telemetry or status for ``drone_timeout_ms``, seed
-       §4.2.7), or no telemetry has arrived yet (registered by a status or sensor message): the
-       ground cannot tell what it is doing.
+    1. ``unknown`` — the drone timed out (no telemetry or status for ``drone_timeout_ms``), or
+       no telemetry has arrived yet (registered by a status or sensor message): the ground cannot
+       tell what it is doing.
     2. ``error`` — the drone has errors (critical battery, failed health check). Error outranks
        manual: a pilot flying a drone with a failing sensor must see the failure first.
-    3. ``manual`` — the agent reported ``start_manual`` and not yet ``stop_manual`` (seed §4.1.4).
+    3. ``manual`` — the agent reported ``start_manual`` and not yet ``stop_manual``.
        The flight mode alone is not used: autopilots sit in "manual-like" modes (PX4 posctl,
        ArduPilot stabilize) on the ground with nobody at the sticks, and that would reject every
-       command. Seed-ambiguous; this follows the status messages, which the agent owns.
+       command. The status messages decide, and the agent owns them.
     4. ``active`` — the drone executes a command: one reported started (or queued) and not yet
        finished, cancelled, stopped or failed; or the autopilot flies a task of its own (flight
        mode takeoff, land, return_to_launch, mission; landed state taking_off or landing), which
@@ -295,7 +296,7 @@ def derive_state(drone: Drone) -> DroneState:
 def filter_drones(
     drones: Iterable[Drone], *, states: Iterable[str] = (), sensors: Iterable[str] = ()
 ) -> list[Drone]:
-    """``GET /api/drones`` filters (seed Table 4.9): any of ``states``, and all of ``sensors``."""
+    """``GET /api/drones`` filters: any of ``states``, and all of ``sensors``."""
     wanted_states, wanted_sensors = set(states), set(sensors)
     return [
         d

@@ -49,8 +49,8 @@ GROUND_SOURCE = CommandSource(SourceKind.GROUND, "status updater")
 
 
 class MissionEndCause(StrEnum):
-    """Why the updater asks for a mission to end; values are seed Table 5.3 causes, except
-    ``link_loss`` (the agent returned or landed on its own after the ground fell silent)."""
+    """Why the updater asks for a mission to end; each is the mission cause of the same
+    name (``missions.engine.causes``); docs/reference.md says when each is raised."""
 
     DRONE_ERROR = "drone_error"
     MANUAL = "manual"
@@ -135,7 +135,7 @@ class MissionChanged:
 
 @dataclass(frozen=True, slots=True)
 class LogLine:
-    """One line of the drone event log (seed Example 24); ``source`` for commands sent."""
+    """One line of the drone event log (docs/reference.md); ``source`` for commands sent."""
 
     drone_id: str
     at_ms: int

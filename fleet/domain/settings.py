@@ -1,8 +1,4 @@
-"""Ground-station settings of seed Table 4.8, read from ``FLEETDECK_*`` environment variables.
-
-The seed's example file (Example 22: critical 0.15, low 0.30, timeout 15000 ms, temperature timeout
-10000 ms, no return on critical battery) disagrees with its own Table 4.8; the defaults here are the
-table's, because the table is the reference and the example is one deployment's overrides.
+"""Ground-station settings (docs/configuration.md, fleet), read from ``FLEETDECK_*`` variables.
 
 Parsing is strict (``fleet.domain.env``): a value the parser does not understand raises
 :class:`SettingsError` naming the variable and the value instead of falling back to a default.
@@ -22,8 +18,8 @@ PREFIX = "FLEETDECK_"
 #: How far the clocks of the ground's own processes may disagree (the web process that stamps a
 #: command, the bridge that checks its age): one host, or hosts synchronised by NTP.
 GROUND_CLOCK_TOLERANCE_MS = 500
-#: ``FLEETDECK_SENSOR_TIMEOUT_<TYPE>_MS``: one variable per sensor type (seed
-#: ``fleetman.sensor.<type>.timeout``); the type is lower-cased to match the sensor messages.
+#: ``FLEETDECK_SENSOR_TIMEOUT_<TYPE>_MS``: one variable per sensor type; the type is lower-cased to
+#: match the sensor messages.
 SENSOR_TIMEOUT_PATTERN = re.compile(r"^FLEETDECK_SENSOR_TIMEOUT_([A-Z][A-Z0-9_]{0,31})_MS$")
 
 # ROS 2 name rules: a node name is one token; a topic is tokens joined by "/", optionally absolute.
@@ -35,14 +31,14 @@ _TOPIC_NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$"
 class FleetSettings:
     """Everything the bridge and the status updater need to know; defaults run on a laptop."""
 
-    #: ROS 2 node name of the bridge (``fleetman.ros2.node``).
+    #: ROS 2 node name of the bridge.
     node_name: str = "ground"
-    #: Topics (``fleetman.ros2.topic.*``); relative names resolve to ``/cmd`` etc. in the root namespace.
+    #: Topics; relative names resolve to ``/cmd`` etc. in the root namespace.
     cmd_topic: str = "cmd"
     telem_topic: str = "telem"
     status_topic: str = "status"
     sensors_topic: str = "sensors"
-    #: Not in Table 4.8: the agent's link-loss watchdog (issue 2) listens for the ground's heartbeat.
+    #: The agent's link-loss watchdog listens for the ground's heartbeat.
     heartbeat_topic: str = "ground_heartbeat"
     heartbeat_period_ms: int = 1000
     #: Battery fractions (0-1): at or below ``battery_critical`` the drone is in error and cannot be
@@ -55,16 +51,16 @@ class FleetSettings:
     sensor_timeouts_ms: Mapping[str, int] = field(default_factory=lambda: MappingProxyType({}))
     #: Whether a drone reaching critical battery during a mission is sent home.
     return_on_critical_battery: bool = True
-    #: Not in Table 4.8: messages stamped further than this from the ground clock are rejected
+    #: Messages stamped further than this from the ground clock are rejected
     #: (counted by the bridge); 0 disables the check, for fleets whose clocks are not synchronised.
     max_clock_skew_ms: int = 30_000
-    #: Not in Table 4.8: how long a command is valid after the ground accepted it. The bridge does
+    #: How long a command is valid after the ground accepted it. The bridge does
     #: not publish an older one (a command queued while it was down is not replayed when it comes
     #: back): it fails it with reason ``expired`` (agent/protocol/freshness.py).
     command_ttl_ms: int = 5_000
-    #: Not in Table 4.8: how often the bridge runs the drone and sensor monitors (seed §4.2.7).
+    #: How often the bridge runs the drone and sensor monitors.
     monitor_period_ms: int = 500
-    #: Not in Table 4.8: the most drones the ground station keeps. A message from a new drone
+    #: The most drones the ground station keeps. A message from a new drone
     #: beyond it is dropped (``dropped.<kind>.fleet_full``): anyone who can publish on the topics
     #: could otherwise register drones by the million and exhaust the bridge's memory and Redis.
     max_drones: int = 10_000

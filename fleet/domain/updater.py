@@ -1,4 +1,4 @@
-"""The status updater of seed §4.2.5 and the monitors of §4.2.7, as a pure state machine.
+"""The status updater and the monitors (docs/reference.md), as a pure state machine.
 
 Feed it schema-valid messages (the bridge decodes them with ``agent.protocol.decode`` first) and
 clock ticks; it updates the :class:`~fleet.domain.drone.Drone` records it holds and returns the
@@ -59,7 +59,7 @@ _ENVELOPE_KEYS = frozenset({"droneId", "timestamp", "mode", "cmd", "cmdId"})
 
 
 class StatusUpdater:
-    """Holds every drone (the seed's drone manager repository) and applies messages to them."""
+    """Holds every drone (the one repository of drone records) and applies messages to them."""
 
     def __init__(self, settings: FleetSettings, now_ms: Callable[[], int] = codec.now_ms):
         self.settings = settings
@@ -90,7 +90,7 @@ class StatusUpdater:
         return events
 
     def apply_status(self, msg: Mapping[str, Any]) -> list[Event]:
-        """A command status (seed Table 4.5) or a system status (Table 4.6)."""
+        """A command status or a system status (docs/messages.md)."""
         now = self._now()
         self._check_clock(msg, now)
         drone, events = self._seen(msg["droneId"], now, from_agent=True)
@@ -102,7 +102,7 @@ class StatusUpdater:
         return events
 
     def apply_sensor(self, msg: Mapping[str, Any]) -> list[Event]:
-        """A sensor reading: the drone has this sensor type from its first message (seed §4.2.6).
+        """A sensor reading: the drone has this sensor type from its first message.
         It does not count as a sign of life of the drone's agent (another process sends it)."""
         now = self._now()
         self._check_clock(msg, now)
@@ -193,7 +193,7 @@ class StatusUpdater:
         return events
 
     def tick(self, now: int | None = None) -> list[Event]:
-        """The scheduled monitors (seed §4.2.7): drones silent for longer than the drone timeout
+        """The scheduled monitors: drones silent for longer than the drone timeout
         become ``unknown``; sensors silent for longer than their type's timeout are removed."""
         now = self._now() if now is None else now
         events: list[Event] = []

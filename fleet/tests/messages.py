@@ -7,7 +7,7 @@ from typing import Any
 
 from agent.protocol import codec
 
-#: Seed Example 19: landed, healthy, 3D fix.
+#: Landed, healthy, 3D fix.
 TELEMETRY: dict[str, Any] = {
     "droneId": "drone01",
     "timestamp": 0,

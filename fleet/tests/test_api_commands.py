@@ -1,4 +1,4 @@
-"""``POST /api/drones/{id}/cmd`` (seed Table 4.11, issue 3 §2): every response code, the audit
+"""``POST /api/drones/{id}/cmd`` (docs/api.md): every response code, the audit
 source, waiting for a status, throttling."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``GET /api/drones`` and ``GET /api/drones/{id}`` (seed Tables 4.9, 4.10, Example 23)."""
+"""``GET /api/drones`` and ``GET /api/drones/{id}``: filters, sections, every field."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``GET /api/drones/logs`` (seed Table 4.12, Example 24): the event log as plain text."""
+"""``GET /api/drones/logs``: the event log as plain text."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""End to end with the real agent and simulator: seed Example 29's start through the fleet client
+"""End to end with the real agent and simulator: the first validation flight's start
+(docs/reference.md) through the fleet client
 (REST-free): a takeoff refused while disarmed, then arm and takeoff, via the bridge."""
 
 from __future__ import annotations

@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import re
 import sys
 import types
 import typing
@@ -94,10 +93,6 @@ def status_type() -> str:
     return f"{shared} & (\n  | " + "\n  | ".join(b.replace("\n", "\n  ") for b in branches) + "\n)"
 
 
-#: "(seed Example 24)" in a docstring: a pointer for Python readers, meaningless in the browser code.
-_SEED_REFERENCE = re.compile(r"\s*\(seed [^)]*\)")
-
-
 # -- Python types to TypeScript -----------------------------------------------------------------
 
 
@@ -131,7 +126,7 @@ def event_types() -> tuple[list[str], list[str]]:
         hints = typing.get_type_hints(cls)
         fields = [f'  event: "{cls.__name__}";']
         fields += [f"  {f.name}: {py_type(hints[f.name], named)};" for f in dataclasses.fields(cls)]
-        doc = _SEED_REFERENCE.sub("", " ".join((cls.__doc__ or "").split()))
+        doc = " ".join((cls.__doc__ or "").split())
         comment = f"/** {doc} */\n" if doc and not doc.startswith(f"{cls.__name__}(") else ""
         blocks.append(f"{comment}export interface {cls.__name__}Event {{\n" + "\n".join(fields) + "\n}")
         names.append(f"{cls.__name__}Event")

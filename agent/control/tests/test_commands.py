@@ -1,4 +1,4 @@
-"""Every command of seed Tables 4.2-4.4 and the statuses it produces (Table 4.5)."""
+"""Every command of docs/messages.md and the statuses it produces (docs/reference.md)."""
 
 from __future__ import annotations
 

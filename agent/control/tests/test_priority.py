@@ -1,4 +1,4 @@
-"""The seed's priority rules (§4.1.3 "Command priority") and the issue's additions."""
+"""The command priority rules of docs/agent.md: replace, queue during a takeoff, refuse during land/return."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""System statuses (seed Table 4.6) from transitions the agent did not ask for, and link loss."""
+"""System statuses (docs/reference.md) from transitions the agent did not ask for, and link loss."""
 
 from __future__ import annotations
 

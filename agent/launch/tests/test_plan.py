@@ -18,8 +18,8 @@ from agent.launch.plan import (
 )
 from agent.sensors.config import validate_sensor_config
 
-#: Seed Example 27, verbatim.
-EXAMPLE_27 = """\
+#: A fleet file of the earlier platform, verbatim: keys this one ignores (``showGUI``) must not stop it.
+LEGACY_FLEET_FILE = """\
 - simulator:
     showGUI: false
     coords:
@@ -45,9 +45,9 @@ EXAMPLE_27 = """\
 """
 
 
-def test_it_reads_seed_example_27(tmp_path: Path) -> None:
+def test_it_reads_a_fleet_file_of_the_earlier_platform(tmp_path: Path) -> None:
     path = tmp_path / "fleet.yml"
-    path.write_text(EXAMPLE_27)
+    path.write_text(LEGACY_FLEET_FILE)
     plan = plan_from_file(path)
     assert [d.drone_id for d in plan.drones] == ["drone01", "drone02"]
     first, second = plan.drones
@@ -64,7 +64,7 @@ def test_it_reads_seed_example_27(tmp_path: Path) -> None:
 
 def test_show_gui_is_ignored_with_a_warning_and_not_passed_on(tmp_path: Path) -> None:
     path = tmp_path / "fleet.yml"
-    path.write_text(EXAMPLE_27)
+    path.write_text(LEGACY_FLEET_FILE)
     plan = plan_from_file(path)
     assert plan.warnings == (
         f"{path}: [0].simulator.showGUI is ignored: the bundled simulator has no GUI",
@@ -95,7 +95,7 @@ def test_a_mixed_fleet_gets_each_drone_its_autopilots_port() -> None:
     assert [d.simulator["autopilot"] for d in plan.drones] == ["ardupilot", "px4", "px4"]
 
 
-def test_minus_n_spreads_drones_a_few_metres_apart_near_the_seed_coordinates() -> None:
+def test_minus_n_spreads_drones_a_few_metres_apart_near_the_default_spawn() -> None:
     plan = plan_default(3, default_autopilot="ardupilot")
     assert [d.drone_id for d in plan.drones] == ["drone01", "drone02", "drone03"]
     assert all(d.autopilot == "ardupilot" for d in plan.drones)
@@ -170,7 +170,7 @@ def test_written_configs_are_what_the_simulator_agents_and_sensors_read(tmp_path
     from agent.sim.config import load_fleet
 
     path = tmp_path / "fleet.yml"
-    path.write_text(EXAMPLE_27)
+    path.write_text(LEGACY_FLEET_FILE)
     plan = plan_from_file(path)
     written = write_configs(plan, tmp_path / "work", sensors=True)
     vehicles = load_fleet(written.simulator)

@@ -9,7 +9,7 @@ import pytest
 from agent.sensors.config import SensorConfigError, load_sensor_config, validate_sensor_config
 from agent.sensors.heat import HeatSource
 
-EXAMPLE_21 = """\
+FULL_SENSOR_FILE = """\
 droneId: drone01
 telemTopic: /telem
 sensorTopic: /sensors
@@ -24,9 +24,9 @@ heatSources:
 """
 
 
-def test_it_reads_seed_example_21(tmp_path: Path) -> None:
+def test_it_reads_a_file_with_every_key(tmp_path: Path) -> None:
     path = tmp_path / "sensor.yml"
-    path.write_text(EXAMPLE_21)
+    path.write_text(FULL_SENSOR_FILE)
     config = load_sensor_config(path)
     assert config.drone_id == "drone01"
     assert (config.telem_topic, config.sensor_topic, config.rate_ms) == ("/telem", "/sensors", 200)

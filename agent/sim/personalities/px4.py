@@ -266,7 +266,7 @@ class Px4(Personality):
         v = self.v
         if v.landed:
             return
-        # The seed observed that PX4 never returns lower than 10 m above home.
+        # PX4 (as observed on SITL) never returns lower than 10 m above home, whatever RTL_RETURN_ALT says.
         v.start_rtl(v.home_alt + max(self.params["RTL_RETURN_ALT"], 10.0))
 
     # --- commands -----------------------------------------------------------------------------

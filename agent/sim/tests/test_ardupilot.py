@@ -1,4 +1,4 @@
-"""ArduPilot Copter personality over TCP, checked against ../shared/notes/ardupilot-copter-mavlink.md."""
+"""ArduPilot Copter personality over TCP: what ArduCopter SITL sends and answers (docs/simulator.md)."""
 
 from __future__ import annotations
 

@@ -31,7 +31,7 @@ def run_cli(*args: str, timeout: float = 10) -> subprocess.CompletedProcess:
     )
 
 
-def test_it_reads_the_simulator_part_of_a_seed_style_fleet_file(tmp_path):
+def test_it_reads_the_simulator_part_of_a_fleet_file(tmp_path):
     fleet = tmp_path / "fleet.yml"
     fleet.write_text(
         """

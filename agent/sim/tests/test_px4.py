@@ -208,7 +208,7 @@ def test_it_returns_at_least_ten_metres_above_home_then_lands_and_disarms(make_s
         c.drain()
         st = c.state()
         assert sim.now < 200
-    assert 9.8 < peak < 10.3  # the seed's minimum return altitude
+    assert 9.8 < peak < 10.3  # PX4's minimum return altitude
     assert distance_m(st["lat"], st["lon"], start["home"]["lat"], start["home"]["lon"]) < 0.3
     assert st["landed"] and c.text("Disarmed by landing")
 

@@ -12,7 +12,7 @@ from fleet.domain.settings import FleetSettings
 from fleet.domain.updater import StatusUpdater
 from fleet.tests.messages import TELEMETRY
 
-START_MS = 1_611_100_478_263  # 2021-01-19 23:54:38,263 UTC, the first line of seed Example 29
+START_MS = 1_611_100_478_263  # 2021-01-19 23:54:38,263 UTC, a fixed start for the clock
 
 
 class Clock:
@@ -35,7 +35,7 @@ def make_updater(**settings: Any) -> tuple[StatusUpdater, Clock]:
 
 
 def telemetry(clock: Clock, drone_id: str = "drone01", **overrides: Any) -> dict[str, Any]:
-    """Seed Example 19, landed and healthy, stamped with the clock's time."""
+    """Telemetry, landed and healthy, stamped with the clock's time."""
     msg: dict[str, Any] = {**copy.deepcopy(TELEMETRY), "droneId": drone_id, "timestamp": clock.now}
     battery = overrides.pop("battery", None)
     if battery is not None:

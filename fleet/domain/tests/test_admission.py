@@ -1,4 +1,4 @@
-"""The API's 404/409 rules for commands (issue 3 §2, seed §4.2.4 "Sending commands")."""
+"""The 404/409 rules for commands (docs/reference.md, whether the ground sends a command)."""
 
 from __future__ import annotations
 

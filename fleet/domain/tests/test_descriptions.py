@@ -12,7 +12,7 @@ GOTO = {"lat": 40.633579, "lon": -8.660825, "alt": 10.5600004}
 @pytest.mark.parametrize(
     ("state", "cmd", "params", "reason", "expected"),
     [
-        # Seed Example 29
+        # The first validation flight (docs/reference.md)
         ("failure", "takeoff", {}, "disarmed", "Failure on takeoff: disarmed"),
         ("success", "arm", {}, None, "Success on arm"),
         ("start", "takeoff", {"alt": 3}, None, "Start takeoff with altitude 3.0m"),
@@ -23,7 +23,7 @@ GOTO = {"lat": 40.633579, "lon": -8.660825, "alt": 10.5600004}
         ("finish", "velocity_ned", {}, None, "Finish velocity ned"),
         ("start", "return", {"alt": 15}, None, "Start return to launch with altitude 15.0m"),
         ("finish", "return", {"alt": 15}, None, "Finish return to launch"),
-        # Seed Example 30 and 24
+        # The second validation flight
         ("start", "land", {}, None, "Start land"),
         ("cancel", "land", {}, None, "Cancel land"),
         ("success", "cancel", {}, None, "Success on cancel"),
@@ -34,7 +34,7 @@ GOTO = {"lat": 40.633579, "lon": -8.660825, "alt": 10.5600004}
         ("stop", "velocity_body", {}, None, "Stop velocity body"),
     ],
 )  # fmt: skip
-def test_command_statuses_read_as_the_seed_logs(
+def test_command_statuses_read_as_the_reference_log(
     state: str, cmd: str, params: dict, reason: str | None, expected: str
 ) -> None:
     assert d.describe_command_status(state, cmd, params, reason)[1] == expected
@@ -98,7 +98,7 @@ def test_status_parameters_come_from_coords_and_altitude() -> None:
         ("link_loss", "Lost link with ground station", LogLevel.WARN),
     ],
 )
-def test_every_system_state_has_the_seed_text(state: str, expected: str, level: LogLevel) -> None:
+def test_every_system_state_has_its_reference_text(state: str, expected: str, level: LogLevel) -> None:
     assert d.describe_system_status("system", state) == (level, expected)
 
 
@@ -118,7 +118,7 @@ def test_another_component_is_named_in_its_line() -> None:
     assert d.describe_system_status("camera", "disconnect") == (LogLevel.WARN, "camera: disconnect")
 
 
-def test_ground_events_read_as_the_seed_logs() -> None:
+def test_ground_events_read_as_the_reference_log() -> None:
     assert d.REGISTERED == "Registered"
     assert d.TIMED_OUT == "Stopped receiving messages from drone"
     assert d.describe_sensor_detected("temperature") == "Detected temperature sensor"
@@ -128,7 +128,7 @@ def test_ground_events_read_as_the_seed_logs() -> None:
     assert d.describe_reconnection(12_345) == "Reconnected after 12.3s without messages"
 
 
-def test_log_lines_are_formatted_as_seed_example_24() -> None:
+def test_log_lines_have_the_reference_format() -> None:
     line = d.format_log_line(1_611_517_455_369, LogLevel.INFO, "drone01", "Registered")
     assert line == "2021-01-24 19:44:15,369 INFO drone01 - Registered"
     assert d.format_log_line(1_611_517_455_005, LogLevel.WARN, "d", "x").startswith(

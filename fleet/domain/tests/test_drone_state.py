@@ -100,7 +100,7 @@ def test_an_active_drone_is_assignable_but_an_unavailable_or_taken_one_is_not() 
     assert not drone_with(flying(clock), state=DroneState.READY, mission_id="m1").assignable
 
 
-def test_info_has_the_shape_of_seed_example_23() -> None:
+def test_info_has_every_documented_key() -> None:
     drone = drone_with(
         flying(clock),
         state=DroneState.ACTIVE,

@@ -5,7 +5,7 @@ import pytest
 from fleet.domain.settings import FleetSettings, SettingsError
 
 
-def test_defaults_are_those_of_seed_table_4_8() -> None:
+def test_defaults_are_the_documented_ones() -> None:
     settings = FleetSettings.from_environ({})
     assert settings.node_name == "ground"
     assert (settings.cmd_topic, settings.telem_topic, settings.status_topic, settings.sensors_topic) == (

@@ -1,4 +1,4 @@
-"""Errors and warnings (seed §4.2.4): battery thresholds, health checks, flight controller, manual."""
+"""Errors and warnings (docs/reference.md): battery thresholds, health checks, flight controller, manual."""
 
 from __future__ import annotations
 

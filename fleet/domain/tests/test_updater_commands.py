@@ -1,4 +1,4 @@
-"""Command tracking (seed §4.2.5): currentCommand, the queue, descriptions, audit of sent commands."""
+"""Command tracking: currentCommand, the queue, descriptions, audit of sent commands."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from fleet.domain.tests.factories import (
 GOTO_1 = {"lat": 40.633579, "lon": -8.660825, "alt": 10.56}
 
 
-def test_seed_example_29_reads_the_same_in_our_log() -> None:
+def test_the_first_validation_flight_logs_every_step() -> None:
     updater, clock = make_updater()
     log: list[str] = []
 
@@ -53,7 +53,7 @@ def test_seed_example_29_reads_the_same_in_our_log() -> None:
     ]
 
 
-def test_seed_example_30_cancel_sequence_reads_the_same_in_our_log() -> None:
+def test_the_second_validation_flight_logs_the_cancel_and_the_replaced_goto() -> None:
     updater, clock = make_updater()
     updater.apply_telemetry(flying(clock))
     log: list[str] = []

@@ -1,4 +1,4 @@
-"""Sensor detection (seed §4.2.6) and the per-type sensor monitor (§4.2.7)."""
+"""Sensor detection and the per-type sensor monitor (docs/reference.md, sensors)."""
 
 from __future__ import annotations
 
