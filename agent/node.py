@@ -118,9 +118,7 @@ def run(drone_id: str, config: AgentConfig, fc: FlightController, stop: StopRequ
 
 
 def _make_executor() -> SingleThreadedExecutor:
-    """The default executor, not rclpy.experimental.EventsExecutor although the latter is cheaper
-    per message (../shared/notes/performance.md): with rclpy 9.1.2 a publish() from a thread other
-    than the one spinning an EventsExecutor blocks forever, and the command worker publishes
-    statuses from its own thread. The agent handles a few messages a second, so the difference
-    in CPU is negligible here."""
+    """The default executor: the agent handles a few messages a second, so the lower cost per
+    message of rclpy's EventsExecutor (docs/performance.md) would not show. Either works with the
+    command worker publishing statuses from its own thread (see :func:`agent.ros_spin.spin_until_stopped`)."""
     return SingleThreadedExecutor()

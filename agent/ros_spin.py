@@ -3,9 +3,8 @@
 ``rclpy.init()`` installs signal handlers that shut the context down from rclpy's own signal
 thread, whatever the executor is doing at that moment. The node then fails in the call it was in
 (creating a wait set, taking a message, creating a node during start-up: seen as tracebacks and
-exit status 1 on Ctrl-C). The bridge, when it was written, deadlocked in ``destroy_node`` when its
-context was shut down while it spun, and a temperature sensor still running 10 s after Ctrl-C in
-CI was most likely the same. So every Fleetdeck ROS 2 process takes the two signals itself.
+exit status 1 on Ctrl-C), and a context shut down while its executor spins can deadlock the next
+``destroy_node``. So every Fleetdeck ROS 2 process takes the two signals itself.
 :class:`StopRequest` only records that a stop was asked for; :func:`spin_until_stopped` sees it
 within ``poll_s``; then :func:`shut_down` stops the executor, the node and the context, in that
 order, from the thread that spun them. rclpy is imported lazily so that a process can install its
@@ -120,7 +119,13 @@ def init_ros(context: Context | None = None) -> None:
 def spin_until_stopped(
     executor: Executor, stop: StopRequest | threading.Event, poll_s: float = POLL_S
 ) -> None:
-    """Run callbacks until ``stop`` is set; returns after the callback in progress has finished."""
+    """Run callbacks until ``stop`` is set; returns after the callback in progress has finished.
+
+    ``spin_once`` in a loop, never ``executor.spin()``: with rclpy 9.1.2, ``EventsExecutor.spin()``
+    runs no callback at all (no timer, no subscription), a ``publish()`` from another thread on a
+    topic the same executor subscribes to then blocks forever, and nothing can end it from another
+    thread. Spun this way, an EventsExecutor runs every callback, and other threads may publish
+    while it spins (``agent/tests/test_ros_spin.py``): the bridge does both."""
     while not stop.is_set():
         executor.spin_once(timeout_sec=poll_s)
 

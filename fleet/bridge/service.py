@@ -154,9 +154,8 @@ class Bridge:
         )
 
     def _spin(self) -> None:
-        # spin_once in a loop, not spin(): EventsExecutor.spin() cannot be ended from another
-        # thread (shutdown() and a Future both deadlock in rclpy 9.1), this loop ends on a flag.
-        # An exception ends the thread, and the watch the bridge.
+        # spin_until_stopped, never EventsExecutor.spin() (see its docstring); this loop ends on
+        # a flag. An exception ends the thread, and the watch the bridge.
         spin_until_stopped(self._executor, self._ros_stop, poll_s=0.2)
 
     def _redis_lost_state(self) -> None:

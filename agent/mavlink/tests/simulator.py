@@ -35,7 +35,7 @@ def start_simulator(
     The drivers stream setpoints by the wall clock (20 Hz), the simulated PX4 counts their loss in
     sim time: at 10x its 1 s ``COM_OF_LOSS_T`` (which both refuses and ends offboard control)
     would be 100 ms of wall time, two setpoints, and a busy test machine pausing the test process
-    that long made the vehicle fail over to Hold (CI, 2026-12-12). Scaled by the speed-up, the
+    that long makes the vehicle fail over to Hold. Scaled by the speed-up, the
     failsafe tolerates the same wall-clock gap as the real autopilot does."""
     entry = {"autopilot": autopilot, "ready_after_s": ready_after_s}
     if autopilot == "px4":
