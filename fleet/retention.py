@@ -13,7 +13,7 @@ from typing import Any
 
 from django.utils import timezone
 
-from webapp.env import env_int
+from fleet.domain.env import env_int
 
 DEFAULT_RETENTION_DAYS = 30
 #: How often the bridge looks for expired history (and once at its start).
@@ -24,7 +24,8 @@ PURGE_CHUNK = 5_000
 
 
 def retention_days(environ: Mapping[str, str] | None = None) -> int:
-    """``FLEETDECK_TELEMETRY_RETENTION_DAYS`` (at least 1; a bad value raises naming it)."""
+    """``FLEETDECK_TELEMETRY_RETENTION_DAYS`` (at least 1; a bad value raises
+    :class:`~fleet.domain.env.SettingsError` naming it)."""
     return env_int("FLEETDECK_TELEMETRY_RETENTION_DAYS", DEFAULT_RETENTION_DAYS, environ, minimum=1)
 
 

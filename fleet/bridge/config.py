@@ -1,7 +1,8 @@
 """Settings of the bridge process beyond the domain's :class:`FleetSettings`, from the environment.
 
 Each value may also be given as a Django setting of the same name (tests and deployments that
-prefer settings files); the environment parsers of :mod:`webapp.env` refuse bad values.
+prefer settings files). The strict parsers of :mod:`fleet.domain.env` refuse bad values, and
+:meth:`BridgeConfig.load` raises the first as Django's ``ImproperlyConfigured``, naming the variable.
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ from django.conf import settings as django_settings
 from django.core.exceptions import ImproperlyConfigured
 
 from fleet import retention
-from fleet.domain.settings import FleetSettings, SettingsError
-from webapp.env import env_int, env_str
+from fleet.domain.env import SettingsError, env_int, env_str
+from fleet.domain.settings import FleetSettings
 
 DEFAULT_MISSION_END_HOOK = "fleet.bridge.hooks.log_mission_end"
 
@@ -62,11 +63,14 @@ class BridgeConfig:
             if name not in env and hasattr(django_settings, name):
                 env[name] = str(getattr(django_settings, name))
         try:
-            fleet = FleetSettings.from_environ(env)
+            return cls._from(env)
         except (SettingsError, ValueError) as exc:
             raise ImproperlyConfigured(str(exc)) from None
+
+    @classmethod
+    def _from(cls, env: Mapping[str, str]) -> BridgeConfig:
         return cls(
-            fleet=fleet,
+            fleet=FleetSettings.from_environ(env),
             redis_url=django_settings.REDIS_URL,
             mission_end_hook=env_str("FLEETDECK_MISSION_END_HOOK", DEFAULT_MISSION_END_HOOK, env),
             history_interval_ms=env_int("FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS", 1000, env, minimum=0),

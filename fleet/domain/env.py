@@ -4,8 +4,9 @@ A typo in a deployment variable ("DEBUG=ture", "FLEETDECK_DRONE_TIMEOUT_MS=5s") 
 process with a message naming the variable and the value, not silently fall back to a default
 (like healthchecks' ``envbool()``): every parser raises :class:`SettingsError` on a value it does
 not understand. Unset or empty means "use the default"; surrounding whitespace is ignored.
-The domain's settings use these directly; ``webapp.env`` turns the error into Django's
-``ImproperlyConfigured`` for the Django settings.
+Every layer's settings use these: the domain's, the bridge's, the mission engine's and the plugins'
+directly; the Django settings through ``webapp.env``, which turns the error into Django's
+``ImproperlyConfigured``. Nothing here imports a framework, so any layer may import it.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ from datetime import timedelta
 from io import StringIO
 
 import pytest
-from django.core.management import call_command
+from django.core.management import CommandError, call_command
 from django.utils import timezone
 
 from fleet.models import TelemetrySample
@@ -26,3 +26,11 @@ def test_it_deletes_only_samples_older_than_the_retention(monkeypatch: pytest.Mo
     assert sorted(s.data["d"] for s in TelemetrySample.objects.all()) == [1, 29]
     call_command("purge_telemetry", "--days", "2", stdout=StringIO())
     assert [s.data["d"] for s in TelemetrySample.objects.all()] == [1]
+
+
+def test_a_bad_retention_setting_stops_it_with_one_message_naming_the_variable(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("FLEETDECK_TELEMETRY_RETENTION_DAYS", "30d")
+    with pytest.raises(CommandError, match=r"FLEETDECK_TELEMETRY_RETENTION_DAYS='30d' is not an integer"):
+        call_command("purge_telemetry", stdout=StringIO())

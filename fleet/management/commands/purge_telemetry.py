@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from django.core.management.base import BaseCommand, CommandParser
+from django.core.management.base import BaseCommand, CommandError, CommandParser
 
 from fleet import retention
+from fleet.domain.env import SettingsError
 
 
 class Command(BaseCommand):
@@ -23,7 +24,10 @@ class Command(BaseCommand):
     def handle(self, *args: Any, **options: Any) -> None:
         days = options["days"]
         if days is None:
-            days = retention.retention_days()
+            try:
+                days = retention.retention_days()
+            except SettingsError as exc:
+                raise CommandError(str(exc)) from None
         if days < 1:
             self.stderr.write("--days must be at least 1")
             raise SystemExit(2)

@@ -1,0 +1,32 @@
+"""The bridge's settings: the strict parsers of fleet.domain.env, one Django error naming the variable."""
+
+from __future__ import annotations
+
+import pytest
+from django.core.exceptions import ImproperlyConfigured
+
+from fleet.bridge.config import BridgeConfig
+
+
+def test_defaults_load_from_an_empty_environment() -> None:
+    config = BridgeConfig.load({})
+    assert (config.history_interval_ms, config.retention_days, config.fleet.drone_timeout_ms) == (
+        1000,
+        30,
+        5000,
+    )
+
+
+@pytest.mark.parametrize(
+    ("variable", "value", "expected"),
+    [
+        ("FLEETDECK_BRIDGE_DB_FLUSH_MS", "1s", "is not an integer"),
+        ("FLEETDECK_TELEMETRY_RETENTION_DAYS", "0", "is not at least 1"),
+        ("FLEETDECK_DRONE_TIMEOUT_MS", "-5", "is not at least 1"),
+    ],
+)
+def test_a_bad_value_is_improperly_configured_naming_the_variable(
+    variable: str, value: str, expected: str
+) -> None:
+    with pytest.raises(ImproperlyConfigured, match=rf"{variable}='{value}' {expected}"):
+        BridgeConfig.load({variable: value})
