@@ -26,7 +26,8 @@ def client_address(request: HttpRequest) -> str | None:
     ``FLEETDECK_TRUSTED_PROXIES`` reverse proxies the address the outermost of them received the
     request from (``X-Forwarded-For``, DRF's ``NUM_PROXIES`` rule). Without it, behind a proxy,
     every client would share the proxy's address and one attacker would lock everyone out."""
-    return BaseThrottle().get_ident(request)
+    # get_ident reads only request.META, the same on Django's request; the stubs ask for DRF's.
+    return BaseThrottle().get_ident(request)  # type: ignore[arg-type]
 
 
 def lock_ends(request: HttpRequest) -> datetime:

@@ -16,6 +16,8 @@ from __future__ import annotations
 from enum import StrEnum
 from typing import Any
 
+from accounts.columns import column_of, table_of
+
 
 class Role(StrEnum):
     VIEWER = "viewer"
@@ -38,8 +40,8 @@ def role_of(user: Any) -> Role | None:
     if user.is_superuser:
         return Role.ADMIN
     # Cached on the user object: one query per request, whatever the number of permission checks.
-    cached = getattr(user, "_fleetdeck_role", False)
-    if cached is not False:
+    cached: Role | bool | None = getattr(user, "_fleetdeck_role", False)
+    if not isinstance(cached, bool):
         return cached
     names = set(user.groups.values_list("name", flat=True))
     roles = [r for r in Role if r.value in names]
@@ -57,12 +59,12 @@ def role_rank_sql(user_id_column: str) -> tuple[str, list[str]]:
 
     quote = connection.ops.quote_name
     groups = get_user_model()._meta.get_field("groups")
-    through = groups.remote_field.through._meta.db_table
+    through = table_of(groups.remote_field.through)
     cases = " ".join(f"WHEN %s THEN {rank}" for rank in sorted(_BY_RANK))
     sql = (
         f"(SELECT MAX(CASE g.{quote('name')} {cases} END)"
         f" FROM {quote(through)} ug JOIN {quote(Group._meta.db_table)} g"
-        f" ON g.{quote(Group._meta.pk.column)} = ug.{quote(groups.m2m_reverse_name())}"
+        f" ON g.{quote(column_of(Group._meta.pk))} = ug.{quote(groups.m2m_reverse_name())}"
         f" WHERE ug.{quote(groups.m2m_column_name())} = {user_id_column})"
     )
     return sql, [_BY_RANK[rank].value for rank in sorted(_BY_RANK)]

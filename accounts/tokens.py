@@ -21,6 +21,7 @@ from typing import Any
 from django.utils.translation import gettext_lazy as _
 from rest_framework import authentication, exceptions
 
+from accounts.columns import column_of
 from accounts.roles import remember_role, role_rank_sql
 
 #: A key is 20 random bytes in lowercase hex, the form DRF's tokens had (so old keys still fit).
@@ -62,14 +63,14 @@ def _query() -> tuple[str, tuple[str, ...]]:
     quote = connection.ops.quote_name
     user = get_user_model()._meta
     token = ApiToken._meta
-    user_pk = f"u.{quote(user.pk.column)}"
+    user_pk = f"u.{quote(column_of(user.pk))}"
     rank, params = role_rank_sql(user_pk)
-    columns = ", ".join(f"u.{quote(f.column)}" for f in user.concrete_fields)
+    columns = ", ".join(f"u.{quote(column_of(f))}" for f in user.concrete_fields)
     sql = (
         f"SELECT {columns}, {rank} AS fleetdeck_role_rank"
         f" FROM {quote(token.db_table)} t JOIN {quote(user.db_table)} u"
-        f" ON {user_pk} = t.{quote(token.get_field('user').column)}"
-        f" WHERE t.{quote(token.pk.column)} = %s"
+        f" ON {user_pk} = t.{quote(column_of(token.get_field('user')))}"
+        f" WHERE t.{quote(column_of(token.pk))} = %s"
     )
     return sql, tuple(params)
 
@@ -82,7 +83,8 @@ def user_of_token(key: str) -> Any | None:
     if not KEY_PATTERN.fullmatch(key):
         return None
     sql, params = _query()
-    found = list(get_user_model().objects.raw(sql, [*params, digest_of(key)]))
+    # A raw query: each user also carries the selected fleetdeck_role_rank.
+    found: list[Any] = list(get_user_model().objects.raw(sql, [*params, digest_of(key)]))
     if not found:
         return None
     user = found[0]

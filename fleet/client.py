@@ -23,6 +23,7 @@ from fleet.domain.admission import check_command
 from fleet.domain.drone import Drone
 from fleet.domain.events import CommandSource
 from fleet.domain.settings import FleetSettings
+from fleet.redis_values import text, texts
 
 
 @dataclass
@@ -75,19 +76,19 @@ class FleetClient:
     # -- reading -------------------------------------------------------------------------------
 
     def drone_ids(self) -> list[str]:
-        return sorted(self.redis.smembers(keys.DRONES))
+        return sorted(text(member) for member in self.redis.smembers(keys.DRONES))
 
     def drone(self, drone_id: str) -> DroneView | None:
-        raw, telem = self.redis.mget([keys.record(drone_id), keys.telem(drone_id)])
+        raw, telem = texts(self.redis.mget([keys.record(drone_id), keys.telem(drone_id)]))
         return None if raw is None else self._view(raw, telem)
 
     def drones(self) -> list[DroneView]:
         ids = self.drone_ids()
         if not ids:
             return []
-        values = self.redis.mget([k for d in ids for k in (keys.record(d), keys.telem(d))])
+        values = texts(self.redis.mget([k for d in ids for k in (keys.record(d), keys.telem(d))]))
         views = (
-            self._view(values[i], values[i + 1]) for i in range(0, len(values), 2) if values[i] is not None
+            self._view(raw, values[i + 1]) for i in range(0, len(values), 2) if (raw := values[i]) is not None
         )
         return [v for v in views if v is not None]
 
@@ -113,7 +114,7 @@ class FleetClient:
             return None if message is None else json.loads(message["data"])
 
     def counters(self) -> dict[str, int]:
-        return {k: int(v) for k, v in self.redis.hgetall(keys.COUNTERS).items()}
+        return {text(k): int(v) for k, v in self.redis.hgetall(keys.COUNTERS).items()}
 
     def bridge_alive(self) -> bool:
         return bool(self.redis.exists(keys.ALIVE))
@@ -136,7 +137,7 @@ class FleetClient:
         codec.validate_command(body, body_only=True)
         # The drone and the bridge's heartbeat in one round trip: this is the command's hot path.
         names = [keys.record(drone_id), keys.telem(drone_id)]
-        raw, telem, *alive = self.redis.mget([*names, keys.ALIVE] if require_bridge else names)
+        raw, telem, *alive = texts(self.redis.mget([*names, keys.ALIVE] if require_bridge else names))
         if require_bridge and alive[0] is None:
             raise BridgeNotRunning("no heartbeat of the fleet bridge in Redis")
         view = None if raw is None else self._view(raw, telem)
@@ -230,7 +231,7 @@ class FleetClient:
         if result.get("ok"):
             return
         error = result.get("error") or {}
-        cls = _ERRORS.get(error.get("code"), errors.DroneConflict)
+        cls = _ERRORS.get(str(error.get("code")), errors.DroneConflict)
         data = {k: v for k, v in error.items() if k not in ("code", "detail", "droneId")}
         raise cls(error.get("detail", f"{op} refused"), drone_id=error.get("droneId", drone_id), **data)
 
@@ -242,7 +243,7 @@ class FleetClient:
         while (left := deadline - time.monotonic()) > 0:
             item = self.redis.blpop([key], timeout=max(0.01, min(left, 1.0)))  # 0 would block for ever
             if item is not None:
-                return item[1]
+                return text(item[1])
         return None
 
     @staticmethod

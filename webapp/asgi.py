@@ -24,7 +24,8 @@ application = ProtocolTypeRouter(
     {
         "http": django_asgi_app,
         "websocket": ServerWriteFlow(
-            BrowserOriginValidator(AuthMiddlewareStack(URLRouter(websocket_urlpatterns)))
+            # The stubs' route type (_ExtendedURLPattern) exists only for type checking.
+            BrowserOriginValidator(AuthMiddlewareStack(URLRouter(websocket_urlpatterns)))  # type: ignore[arg-type]
         ),
     }
 )

@@ -7,5 +7,6 @@ from django.urls import URLPattern, URLResolver, path
 from fleet.live.consumers import FleetConsumer
 
 websocket_urlpatterns: list[URLPattern | URLResolver] = [
-    path("ws/fleet", FleetConsumer.as_asgi(), name="ws-fleet"),
+    # Channels routes ASGI applications with Django's path(); django-stubs knows only views.
+    path("ws/fleet", FleetConsumer.as_asgi(), name="ws-fleet"),  # type: ignore[arg-type]
 ]

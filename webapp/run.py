@@ -130,7 +130,7 @@ def prepare_database(var_dir: Path) -> Operator:
     saved = dict(on_disk)
     user = get_user_model().objects.filter(username=username).first()
     created = user is None
-    if created:
+    if user is None:
         chosen = os.environ.get(PASSWORD_ENV, "").strip()
         password = chosen or secrets.token_urlsafe(12)
         call_command("create_operator", username, password=password, stdout=open(os.devnull, "w"))  # noqa: SIM115
@@ -146,11 +146,11 @@ def prepare_database(var_dir: Path) -> Operator:
     if saved != on_disk:
         private_dir(var_dir)  # not there yet when the database is not SQLite
         write_private(saved_path, json.dumps(saved))
-    password = saved.get("password")
-    if password is not None and not user.check_password(password):
-        password = None  # changed since: do not print a stale one
+    shown: str | None = saved.get("password")
+    if shown is not None and not user.check_password(shown):
+        shown = None  # changed since: do not print a stale one
     connections.close_all()
-    return Operator(username, password, token, created)
+    return Operator(username, shown, token, created)
 
 
 #: Shutdown order (higher first): no new requests or missions, then the fleet, then the bridge

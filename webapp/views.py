@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from django.conf import settings
 from django.contrib.auth.decorators import login_required
-from django.http import Http404, HttpRequest, HttpResponse, JsonResponse
+from django.http import Http404, HttpRequest, HttpResponse, HttpResponseBase, JsonResponse
 from django.shortcuts import render
 from django.views.decorators.cache import cache_control
 from django.views.decorators.http import require_GET
@@ -42,7 +42,7 @@ def fleet(request: HttpRequest) -> HttpResponse:
 @login_required
 @require_GET
 @cache_control(private=True, max_age=86_400)
-def tile(request: HttpRequest, z: int, x: int, y: int, ext: str) -> HttpResponse:
+def tile(request: HttpRequest, z: int, x: int, y: int, ext: str) -> HttpResponseBase:
     """A map tile from FLEETDECK_TILES_DIR, for the field without internet."""
     root = settings.FLEETDECK_TILES_DIR
     if root is None or ext not in TILE_EXTENSIONS:

@@ -115,7 +115,8 @@ class EventMessage:
         log_levels: int,
         arguments: bytes = b"",
     ):
-        super().__init__(EventMessage.id, EventMessage.msgname)  # the dialect's MAVLink_message
+        # The dialect's MAVLink_message, which message_class() puts after this class in the MRO.
+        super().__init__(EventMessage.id, EventMessage.msgname)  # type: ignore[call-arg]
         self._fieldnames = EventMessage.fieldnames
         self._instance_field = EventMessage.instance_field
         self._instance_offset = EventMessage.instance_offset

@@ -116,8 +116,11 @@ def encode_setpoint(
         )
         return AttitudeTarget(IGNORE_BODY_RATES, quaternion=q, thrust=_or(sp.thrust, DEFAULT_THRUST))
     if sp.kind == "attitude_rate":
-        demanded = (sp.roll_rate_dps, sp.pitch_rate_dps, sp.yaw_rate_dps)
-        rates = tuple(math.radians(_or(r, 0.0)) for r in demanded)
+        rates = (
+            math.radians(_or(sp.roll_rate_dps, 0.0)),
+            math.radians(_or(sp.pitch_rate_dps, 0.0)),
+            math.radians(_or(sp.yaw_rate_dps, 0.0)),
+        )
         return AttitudeTarget(IGNORE_ATTITUDE, body_rates_radps=rates, thrust=_or(sp.thrust, DEFAULT_THRUST))
     raise ValueError(f"unknown setpoint kind {sp.kind!r}: expected one of {', '.join(SETPOINT_KINDS)}")
 

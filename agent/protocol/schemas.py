@@ -87,7 +87,7 @@ BASE_PROPERTIES: dict[str, Any] = {
     "droneId": {"type": "string", "pattern": DRONE_ID_PATTERN},
     "timestamp": {"type": "integer", "minimum": 0},
 }
-CMD_ID = {"type": "string", "minLength": 1, "maxLength": 64}
+CMD_ID: dict[str, Any] = {"type": "string", "minLength": 1, "maxLength": 64}
 
 #: Parameters of every command: the only keys allowed besides the common ones, so a misspelt
 #: parameter ("altitude" for "alt") is an error instead of a silent default.
@@ -159,7 +159,7 @@ COMMAND_ENVELOPE_SCHEMA: dict[str, Any] = {
     "required": ["droneId", "timestamp", "mode", "cmd"],
 }
 
-_POSITION = {
+_POSITION: dict[str, Any] = {
     "type": "object",
     "properties": {"lat": LATITUDE, "lon": LONGITUDE, "alt": {"type": "number"}},
     "required": ["lat", "lon", "alt"],

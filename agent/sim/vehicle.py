@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -28,6 +29,9 @@ from agent.sim.physics import (
     YAW_TURN,
     Kinematics,
 )
+
+if TYPE_CHECKING:
+    from agent.sim.personalities.base import Personality
 
 TASK_IDLE = "idle"
 TASK_TAKEOFF = "takeoff"
@@ -103,10 +107,22 @@ class Vehicle:
         self.rc_until = -1.0
         self.health_failed: dict[str, float] = {}
         self.set_wind(cfg.wind_speed_mps, cfg.wind_direction_deg)
-        self.personality = None  # set by personalities.create()
+        self._personality: Personality | None = None  # set by personalities.create()
         #: Reboot the flight controller (the link drops, it boots again); set by the server.
         self.request_reboot: Callable[[], None] = lambda: None
         self.last_setpoint_at = -math.inf
+
+    @property
+    def personality(self) -> Personality:
+        """The autopilot personality, which decides what MAVLink means for this vehicle; the
+        physics steps without one (tests of the building blocks), nothing that speaks MAVLink."""
+        if self._personality is None:
+            raise RuntimeError("the vehicle has no personality yet: personalities.create() sets it")
+        return self._personality
+
+    @personality.setter
+    def personality(self, personality: Personality) -> None:
+        self._personality = personality
 
     # --- derived state ------------------------------------------------------------------------
     @property
@@ -326,13 +342,13 @@ class Vehicle:
             if self.task in (TASK_LAND, TASK_RTL, TASK_TAKEOFF):
                 self.task = TASK_IDLE
             k.hold_here()
-            if self.personality is not None:
-                self.personality.on_touchdown()
+            if self._personality is not None:
+                self._personality.on_touchdown()
             return
         if self.task == TASK_TAKEOFF and self.alt_amsl >= self.task_alt - 0.1:
             self.task = TASK_HOLD
-            if self.personality is not None:
-                self.personality.on_takeoff_done()
+            if self._personality is not None:
+                self._personality.on_takeoff_done()
         elif self.task == TASK_RTL:
             self._rtl_step()
 

@@ -51,7 +51,7 @@ class QuerySerializer(serializers.Serializer):
                 }
             )
         values = getattr(self.initial_data, "getlist", lambda name: [self.initial_data[name]])
-        empty = sorted(name for name in self.fields if name in self.initial_data and "" in values(name))
+        empty = sorted(n for n in self.fields.keys() if n in self.initial_data and "" in values(n))  # noqa: SIM118
         if empty:
             raise serializers.ValidationError(
                 {name: ["must not be empty: give a value or leave the parameter out"] for name in empty}
@@ -64,7 +64,7 @@ def _repeatable(child: serializers.Field, help_text: str) -> serializers.ListFie
 
 
 class DroneDataQuery(QuerySerializer):
-    data = _repeatable(
+    data = _repeatable(  # type: ignore[assignment]  # a declared field; DRF's metaclass leaves the property
         serializers.ChoiceField(choices=DATA_SECTIONS),
         "Sections to return (repeatable); all of them when absent.",
     )
@@ -142,7 +142,7 @@ class DroneInfoSerializer(serializers.Serializer):
     sensors = serializers.ListField(child=serializers.CharField(), help_text="Attached sensor types.")
     assignableToMission = serializers.BooleanField()
     mission = serializers.CharField(allow_null=True, help_text="Id of the mission the drone works for.")
-    errors = serializers.ListField(child=serializers.ChoiceField(choices=DRONE_ERRORS))
+    errors = serializers.ListField(child=serializers.ChoiceField(choices=DRONE_ERRORS))  # type: ignore[assignment]  # a declared field; DRF's metaclass leaves the property
     warns = serializers.ListField(child=serializers.ChoiceField(choices=DRONE_WARNINGS))
     lastMessage = serializers.IntegerField(
         allow_null=True, help_text="Last telemetry or status from the agent (ms, ground clock)."
@@ -189,7 +189,7 @@ class ErrorSerializer(serializers.Serializer):
 
     code = serializers.CharField(help_text="Stable machine-readable reason, e.g. drone_manual_mode.")
     detail = serializers.CharField(help_text="What was wrong, for a person.")
-    errors = serializers.DictField(
+    errors = serializers.DictField(  # type: ignore[assignment]  # a declared field; DRF's metaclass leaves the property
         child=serializers.ListField(child=serializers.CharField()),
         required=False,
         help_text="400 only: messages by field (dotted path).",
@@ -216,7 +216,7 @@ class ConflictSerializer(serializers.Serializer):
     detail = serializers.CharField(help_text="What was wrong and what is still accepted, for a person.")
     droneId = serializers.CharField()
     missionId = serializers.CharField(required=False, help_text="The mission the drone is assigned to.")
-    errors = serializers.ListField(
+    errors = serializers.ListField(  # type: ignore[assignment]  # a declared field; DRF's metaclass leaves the property
         child=serializers.ChoiceField(choices=DRONE_ERRORS),
         required=False,
         help_text="drone_error_state only: the drone's errors.",

@@ -44,6 +44,9 @@ class CommandRateThrottle(SimpleRateThrottle):
     the read endpoints of the same viewset are never throttled by accident."""
 
     scope = COMMAND_SCOPE
+    #: Set by SimpleRateThrottle.__init__ from the rate (the stubs do not declare them).
+    num_requests: int
+    duration: int
 
     def __init__(self) -> None:
         super().__init__()  # the rate, parsed (and refused by name at start-up: webapp/settings.py)

@@ -7,12 +7,14 @@ and turned into a response by :mod:`fleet.api.exceptions`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 from django.http import StreamingHttpResponse
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema, extend_schema_view
 from rest_framework import status, viewsets
 from rest_framework.decorators import action
-from rest_framework.permissions import BasePermission
 from rest_framework.request import Request
 from rest_framework.response import Response
 
@@ -28,6 +30,9 @@ from fleet.api.renderers import PlainTextRenderer
 from fleet.api.throttling import CommandRateThrottle
 from fleet.domain.drone import filter_drones
 from fleet.domain.errors import DroneNotFound
+
+if TYPE_CHECKING:
+    from rest_framework.permissions import _SupportsHasPermission
 
 _ERROR_TEXT = {
     400: "Malformed request: `errors` names each bad field or parameter.",
@@ -93,7 +98,7 @@ class DroneViewSet(viewsets.ViewSet):
     lookup_value_regex = DRONE_ID_CHARS
     permission_classes = [IsViewer]
 
-    def get_permissions(self) -> list[BasePermission]:
+    def get_permissions(self) -> Sequence[_SupportsHasPermission]:
         if self.action == "destroy":
             return [IsAdmin()]
         return super().get_permissions()

@@ -14,11 +14,13 @@ payload over the size limit is dropped before it is decoded at all.
 
 from __future__ import annotations
 
+from typing import Literal
+
 from agent.protocol import schemas
 from fleet.bridge.intake import Dropped
 
 _HEADER = 4
-_ORDER = {b"\x00\x01": "little", b"\x00\x00": "big"}
+_ORDER: dict[bytes, Literal["little", "big"]] = {b"\x00\x01": "little", b"\x00\x00": "big"}
 
 
 def string_of(payload: bytes) -> str:

@@ -34,6 +34,7 @@ from typing import Any
 
 from django.db import DatabaseError, close_old_connections, connection, transaction
 
+from accounts.columns import column_of
 from fleet import retention
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.models import EventLog, TelemetrySample
@@ -183,7 +184,7 @@ def _sample_insert_sql() -> str:
     """The history's INSERT of one row of ``SAMPLE_COLUMNS``, quoted for this database."""
     meta = TelemetrySample._meta
     quote = connection.ops.quote_name
-    columns = ", ".join(quote(meta.get_field(name).column) for name in SAMPLE_COLUMNS)
+    columns = ", ".join(quote(column_of(meta.get_field(name))) for name in SAMPLE_COLUMNS)
     values = ", ".join(["%s"] * len(SAMPLE_COLUMNS))
     return f"INSERT INTO {quote(meta.db_table)} ({columns}) VALUES ({values})"
 

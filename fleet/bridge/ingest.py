@@ -18,7 +18,7 @@ import threading
 import time
 import uuid
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any, cast
 
 from agent.protocol import codec, freshness, schemas
 from fleet.bridge import cdr, intake, keys
@@ -77,7 +77,7 @@ def source_from_dict(data: Any) -> CommandSource:
     """The ``source`` of a queued command, as the fleet client writes it."""
     if not isinstance(data, dict) or not isinstance(data.get("name"), str):
         raise ValueError(f"source must be an object with kind and name, not {data!r}")
-    return CommandSource(SourceKind(data.get("kind")), data["name"], data.get("missionId"))
+    return CommandSource(SourceKind(str(data.get("kind"))), data["name"], data.get("missionId"))
 
 
 def dumps(obj: Any) -> str:
@@ -385,16 +385,16 @@ class Ingest:
             if op == "forget":
                 events = self.updater.forget(drone_id, source)
             elif op == "assign":
-                events = self.updater.assign_mission(drone_id, mission_id)
+                events = self.updater.assign_mission(drone_id, cast(str, mission_id))  # checked above
             else:
-                events = self.updater.release_mission(drone_id, mission_id)
+                events = self.updater.release_mission(drone_id, cast(str, mission_id))
         except CommandNotAdmitted as exc:
             self._redis.put_reply(payload["reply"], dumps({"ok": False, "error": exc.to_dict()}))
             return
         if op == "forget":
             self._forget(drone_id, events, source)
         else:
-            self._after((drone_id,), events, ("mission", mission_id, mission_id))
+            self._after((drone_id,), events, ("mission", cast(str, mission_id), mission_id))
         self._redis.put_reply(payload["reply"], dumps({"ok": True}))
 
     def _forget(self, drone_id: str, events: list[Event], source: CommandSource) -> None:
@@ -432,7 +432,7 @@ class Ingest:
             self._db.put_log(self._log_row(event, origin), at_once=event.source is not None)
         elif isinstance(event, CommandUpdate):
             if event.cmd_id is not None:
-                body = dict(status) if status is not None else {"droneId": event.drone_id}
+                body: dict[str, Any] = dict(status) if status is not None else {"droneId": event.drone_id}
                 body["terminal"] = event.terminal
                 self._command_status(event.drone_id, event.cmd_id, dumps(body), terminal=event.terminal)
         elif isinstance(event, MissionEndRequested):

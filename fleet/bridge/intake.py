@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from typing import Any
+from typing import Any, TypeGuard
 
 from agent.protocol import codec, schemas
 
@@ -88,11 +88,11 @@ def parse(raw: str) -> dict[str, Any]:
     return obj
 
 
-def _num(value: Any) -> bool:
+def _num(value: Any) -> TypeGuard[int | float]:
     return type(value) is int or type(value) is float  # bool is not a number in JSON Schema
 
 
-def _int(value: Any) -> bool:
+def _int(value: Any) -> TypeGuard[int | float]:
     return type(value) is int or (type(value) is float and value.is_integer())
 
 
@@ -153,6 +153,7 @@ def telemetry_problem(msg: dict[str, Any]) -> str | None:
     position = msg.get("position")
     if problem := _position_problem(position, "position"):
         return problem
+    assert position is not None  # _position_problem refused anything but an object
     if "relative_alt" in position and not _num(position["relative_alt"]):
         return "position.relative_alt"
     speed = msg.get("speed")

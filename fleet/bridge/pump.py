@@ -15,6 +15,7 @@ from agent.protocol import ProtocolError, parse, schemas
 from fleet.bridge import keys
 from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.ingest import Ingest
+from fleet.redis_values import text
 
 log = logging.getLogger("fleet.bridge.pump")
 
@@ -49,7 +50,7 @@ class CommandPump:
                 continue
             if item is None:
                 continue
-            key, raw = item
+            key, raw = text(item[0]), text(item[1])
             kind = "command" if key == keys.COMMANDS else "request"
             try:
                 # The protocol's rules: what the bridge writes back (the channel and reply list of

@@ -22,6 +22,7 @@ from fleet.bridge.pump import CommandPump
 from fleet.bridge.redis_writer import RedisWriter
 from fleet.bridge.watch import ThreadWatch
 from fleet.domain.updater import StatusUpdater
+from fleet.redis_values import text, texts
 from fleet.runtime import calm_gc
 
 log = logging.getLogger("fleet.bridge")
@@ -38,11 +39,11 @@ class BridgeFailed(RuntimeError):
 def load_records(client: redis.Redis) -> list[dict[str, Any]]:
     """The drones a previous bridge wrote, each record refreshed with its latest telemetry (the
     record is only rewritten when the drone's info changes)."""
-    drone_ids = sorted(client.smembers(keys.DRONES))
+    drone_ids = sorted(text(member) for member in client.smembers(keys.DRONES))
     if not drone_ids:
         return []
-    raw_records = client.mget([keys.record(d) for d in drone_ids])
-    raw_telem = client.mget([keys.telem(d) for d in drone_ids])
+    raw_records = texts(client.mget([keys.record(d) for d in drone_ids]))
+    raw_telem = texts(client.mget([keys.telem(d) for d in drone_ids]))
     records = []
     for drone_id, raw, telem_raw in zip(drone_ids, raw_records, raw_telem, strict=True):
         if raw is None:

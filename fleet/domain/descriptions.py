@@ -15,7 +15,7 @@ Shapes:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from datetime import UTC, datetime, tzinfo
 from enum import StrEnum
 from typing import Any
@@ -228,7 +228,7 @@ def format_log_line(at_ms: int, level: LogLevel, drone_id: str, text: str, tz: t
 
 def _check_coverage() -> None:
     """Every command and state of the protocol must have a text: fail at import, not in the field."""
-    tables = {
+    tables: dict[str, tuple[Collection[str], Collection[str]]] = {
         "command name": (COMMAND_NAMES, schemas.COMMAND_MODES),
         "command state verb": (COMMAND_STATE_VERBS, schemas.COMMAND_STATES),
         "system state text": (SYSTEM_STATE_TEXT, schemas.SYSTEM_STATES),

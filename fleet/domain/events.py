@@ -203,7 +203,7 @@ Event = (
 def event_to_dict(event: Event) -> dict[str, Any]:
     """JSON-ready form for Redis and the websocket: ``{"event": "StateChanged", ...fields}``."""
     body: dict[str, Any] = {"event": type(event).__name__}
-    for name in event.__slots__:  # type: ignore[union-attr]
+    for name in event.__slots__:
         value = getattr(event, name)
         body[name] = (
             value

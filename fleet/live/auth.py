@@ -13,6 +13,7 @@ out (or whose password changed) and a withdrawn role each end the stream.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import import_module
 from types import SimpleNamespace
@@ -45,7 +46,7 @@ class Verdict:
     via_token: bool
 
 
-def token_from_scope(scope: dict[str, Any]) -> str | None:
+def token_from_scope(scope: Mapping[str, Any]) -> str | None:
     for protocol in scope.get("subprotocols") or []:
         if protocol.startswith(TOKEN_SUBPROTOCOL_PREFIX):
             return protocol[len(TOKEN_SUBPROTOCOL_PREFIX) :]
@@ -53,12 +54,12 @@ def token_from_scope(scope: dict[str, Any]) -> str | None:
     return values[-1] if values else None
 
 
-def chosen_subprotocol(scope: dict[str, Any]) -> str | None:
+def chosen_subprotocol(scope: Mapping[str, Any]) -> str | None:
     """``fleetdeck`` when the client offered it (never echo the token entry)."""
     return SUBPROTOCOL if SUBPROTOCOL in (scope.get("subprotocols") or []) else None
 
 
-def _user_of_session(scope: dict[str, Any]) -> Any:
+def _user_of_session(scope: Mapping[str, Any]) -> Any:
     """The session's user as the session store says now, not as it was at the handshake (the
     scope's session object keeps what it read then). Django's own check, password hash included."""
     from django.contrib import auth
@@ -67,7 +68,8 @@ def _user_of_session(scope: dict[str, Any]) -> Any:
     if session is None or session.session_key is None:
         return None
     fresh = import_module(settings.SESSION_ENGINE).SessionStore(session.session_key)
-    return auth.get_user(SimpleNamespace(session=fresh))
+    # get_user reads only the request's session; the stubs ask for a whole request.
+    return auth.get_user(SimpleNamespace(session=fresh))  # type: ignore[arg-type]
 
 
 def _verdict(user: Any, via_token: bool) -> Verdict:
@@ -79,14 +81,14 @@ def _verdict(user: Any, via_token: bool) -> Verdict:
 
 
 @database_sync_to_async
-def authorise(scope: dict[str, Any]) -> Verdict:
+def authorise(scope: Mapping[str, Any]) -> Verdict:
     """At the handshake: the token's user, or the user Channels' AuthMiddleware put in the scope."""
     key = token_from_scope(scope)
     return _verdict(user_of_token(key) if key else scope.get("user"), key is not None)
 
 
 @database_sync_to_async
-def reauthorise(scope: dict[str, Any]) -> Verdict:
+def reauthorise(scope: Mapping[str, Any]) -> Verdict:
     """While the socket is open: the same rules, on the token or session as stored now."""
     key = token_from_scope(scope)
     return _verdict(user_of_token(key) if key else _user_of_session(scope), key is not None)

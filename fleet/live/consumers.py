@@ -18,14 +18,14 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from typing import Any
+from typing import Any, cast
 
 from channels.generic.websocket import AsyncWebsocketConsumer
 from django.conf import settings
 
 from fleet.live.auth import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE, authorise, chosen_subprotocol, reauthorise
 from fleet.live.coalesce import LiveLimits
-from fleet.live.flow import SCOPE_KEY
+from fleet.live.flow import SCOPE_KEY, WriteFlow
 from fleet.live.hub import LiveClient, LiveUnavailable, hub_for
 
 log = logging.getLogger("fleet.live")
@@ -82,7 +82,7 @@ class FleetConsumer(AsyncWebsocketConsumer):
     async def _send_text(self, text: str) -> None:
         # While the server still holds earlier frames for a slow client, the next waits in the
         # hub's outbox (bounded: the oldest telemetry is dropped, counted and announced).
-        flow = self.scope.get(SCOPE_KEY)
+        flow = cast("WriteFlow | None", self.scope.get(SCOPE_KEY))  # set by ServerWriteFlow
         if flow is not None:
             await flow.writable()
         await self.send(text_data=text)

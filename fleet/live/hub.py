@@ -30,6 +30,7 @@ from redis.exceptions import TimeoutError as RedisTimeoutError
 from fleet.bridge import batch as telemetry_batch
 from fleet.bridge import keys
 from fleet.live.coalesce import ClientStream, LiveLimits
+from fleet.redis_values import text, texts
 from fleet.runtime import calm_gc
 
 log = logging.getLogger("fleet.live")
@@ -191,11 +192,11 @@ class Hub:
     @staticmethod
     async def snapshot(redis: aioredis.Redis) -> str:
         """``{"type": "snapshot", "drones": {id: {"record": ..., "telemetry": ...}}}`` from Redis."""
-        ids = sorted(await redis.smembers(keys.DRONES))
+        ids = sorted(text(member) for member in await redis.smembers(keys.DRONES))
         values: list[str | None] = []
         if ids:
             names = [name for drone_id in ids for name in (keys.record(drone_id), keys.telem(drone_id))]
-            values = await redis.mget(names)
+            values = texts(await redis.mget(names))
         parts = []
         for index, drone_id in enumerate(ids):
             record, telemetry = values[2 * index] or "null", values[2 * index + 1] or "null"

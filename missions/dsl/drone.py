@@ -68,8 +68,10 @@ class CurrentCommand(Locatable):
     def description(self) -> str | None:
         return self._data.get("description")
 
+    # The DSL's name for a command's destination: a property here, the method target(dist, angle)
+    # on every other place (a command's place is its target, see _locate).
     @property
-    def target(self) -> Coordinates | Distance | None:
+    def target(self) -> Coordinates | Distance | None:  # type: ignore[override]
         params = self._data.get("params") or {}
         if self.name in ("goto", "move") and "lat" in params and "lon" in params:
             return Coordinates(params["lat"], params["lon"], params.get("alt"))

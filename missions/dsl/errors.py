@@ -30,7 +30,7 @@ class MissionFailure(BaseException):
         super().__init__(detail)
         self.detail = detail
         if cause is not None:
-            self.cause = cause  # type: ignore[misc] -- an instance may carry a cause of the engine's
+            self.cause = cause  # type: ignore[misc]  # an instance may carry a cause of the engine's
         if _hook is not None:
             _hook(self)
 

@@ -64,6 +64,12 @@ class Coordinates(Locatable):
     relative offsets start from."""
 
     __slots__ = ("_alt", "_heading", "_lat", "_lon", "_relative_alt")
+    # Set once, in __init__ (instances are immutable).
+    _lat: float
+    _lon: float
+    _alt: float | None
+    _heading: float
+    _relative_alt: float | None
 
     def __init__(
         self,

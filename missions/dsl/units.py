@@ -28,6 +28,7 @@ class Quantity:
     """A value of one kind in its base unit. Immutable; subclasses fix the kind."""
 
     __slots__ = ("_value",)
+    _value: float  # set once, in __init__ (instances are immutable)
     kind: ClassVar[str] = "quantity"
     base: ClassVar[str] = ""
     #: How to read the quantity as a plain number, for the error that refuses ``float()``.
@@ -183,6 +184,7 @@ class Heading(Angle):
     """An absolute direction (``north`` … ``west``): turning *to* it, never *by* it."""
 
     __slots__ = ("_name",)
+    _name: str
 
     def __init__(self, value: Number, name: str):
         super().__init__(value)

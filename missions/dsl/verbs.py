@@ -149,9 +149,10 @@ def namespace(runtime: Runtime) -> dict[str, Any]:  # noqa: PLR0915 -- one closu
         amsl = to_metres(alt, "move: alt") if alt is not None else where.alt_m()
         home_place = d.home
         if height is not None:
-            if home_place is None or home_place.alt_m() is None:
+            home_alt = None if home_place is None else home_place.alt_m()
+            if home_alt is None:
                 raise CommandParseError("move: height needs the drone's home, which it has not reported yet")
-            amsl = home_place.alt_m() + to_metres(height, "move: height")
+            amsl = home_alt + to_metres(height, "move: height")
         elif (
             amsl is not None
             and home_place is not None

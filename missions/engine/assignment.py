@@ -23,8 +23,9 @@ from __future__ import annotations
 import contextlib
 import math
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import TypeGuard
 
 from redis.exceptions import LockError, RedisError
 
@@ -95,7 +96,7 @@ class Requirement:
         raise _bad(raw)
 
 
-def _finite(value: object) -> bool:
+def _finite(value: object) -> TypeGuard[int | float]:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
@@ -164,13 +165,14 @@ def rank(requirement: Requirement, views: Iterable[DroneView]) -> list[DroneView
     fitting = [v for v in views if fits(requirement, v)]
     if requirement.kind != "near":
         return sorted(fitting, key=ties)
-    assert requirement.lat is not None and requirement.lon is not None
+    lat, lon = requirement.lat, requirement.lon
+    assert lat is not None and lon is not None
 
     def away(view: DroneView) -> float:
         position = (view.telemetry or {}).get("position") or {}
         if not _finite(position.get("lat")) or not _finite(position.get("lon")):
             return math.inf
-        return haversine_m(requirement.lat, requirement.lon, position["lat"], position["lon"])
+        return haversine_m(lat, lon, position["lat"], position["lon"])
 
     return sorted(fitting, key=lambda v: (away(v), *ties(v)))
 
@@ -178,7 +180,7 @@ def rank(requirement: Requirement, views: Iterable[DroneView]) -> list[DroneView
 class Assigner:
     """Takes drones for one mission through the fleet bridge."""
 
-    def __init__(self, fleet: FleetClient, mission_id: str, min_battery: float, now_ms: callable):
+    def __init__(self, fleet: FleetClient, mission_id: str, min_battery: float, now_ms: Callable[[], int]):
         self._fleet = fleet
         self._mission_id = mission_id
         self._min_battery = min_battery

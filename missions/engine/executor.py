@@ -17,7 +17,7 @@ import logging
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from agent.geo import angle_difference_deg, normalize_deg
 from fleet.client import FleetClient
@@ -34,6 +34,8 @@ INSTANT = frozenset({"arm", "disarm", "cancel", "start_offboard", "stop_offboard
 SETTLE_S = 2.0
 #: How long a command may take to report that it started (or, for instant ones, ended).
 START_TIMEOUT_S = 20.0
+#: What a mission may wait for: the first status of a command, or its last.
+_UNTIL: dict[str, Literal["start", "end"]] = {"start": "start", "end": "end"}
 
 
 class Stopped(Exception):
@@ -98,14 +100,15 @@ class CommandExecutor:
     def run(self, drone_id: str, body: dict[str, Any], until: str, ticket: Ticket) -> str:
         """Send ``body`` to ``drone_id`` and return the state of the awaited status (``start``,
         ``finish``, ``success``, or ``cancel``/``stop`` when another command replaced it)."""
-        if until not in ("start", "end"):
+        wait = _UNTIL.get(until)
+        if wait is None:
             raise MissionAbort(Cause.SECURITY, f"the sandbox asked to wait until {str(until)[:40]!r}")
         while True:
             self.pause.wait_running(ticket)
             flight = _Flight(drone_id, body)
             if body.get("cmd") == "turn":
                 flight.turn_goal = self._turn_goal(drone_id, body)
-            status = self._send(flight, until, ticket)
+            status = self._send(flight, wait, ticket)
             state = status["state"]
             if state == "failure":
                 reason = status.get("reason") or "no reason given"
@@ -128,7 +131,7 @@ class CommandExecutor:
         except FLEET_ERRORS as exc:
             log.warning("no telemetry from %s after a command: %s", drone_id, exc)
 
-    def _send(self, flight: _Flight, until: str, ticket: Ticket) -> dict[str, Any]:
+    def _send(self, flight: _Flight, until: Literal["start", "end"], ticket: Ticket) -> dict[str, Any]:
         cmd = flight.body.get("cmd")
         timeout = START_TIMEOUT_S if until == "start" or cmd in INSTANT else self._timeout_s
         with self._lock:

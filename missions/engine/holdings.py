@@ -53,7 +53,7 @@ class Holdings:
         """The live slot of ``handle``; ``revoked`` if the mission gave it up, ``security`` if it
         never existed (only a sandbox that escaped its code can send a handle it was never given)."""
         with self._lock:
-            slot = self._slots.get(handle) if type(handle) is int else None  # type: ignore[call-overload]
+            slot = self._slots.get(handle) if type(handle) is int else None
         if slot is None:
             raise MissionAbort(
                 Cause.SECURITY, f"the sandbox asked about a drone this mission never held ({handle!r})"

@@ -221,7 +221,7 @@ class RequestHandler:
 
     def _fail(self, message: dict[str, Any]) -> None:
         try:
-            cause = Cause(message.get("cause"))
+            cause = Cause(str(message.get("cause")))
         except ValueError:
             raise Violation(f"unknown cause {str(message.get('cause'))[:40]!r}") from None
         if cause not in CHILD_CAUSES:

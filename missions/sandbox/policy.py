@@ -12,6 +12,7 @@ modules of :data:`ALLOWED_MODULES` to be imported. Every statement is prefixed w
 from __future__ import annotations
 
 import ast
+from collections.abc import Iterable
 from dataclasses import dataclass
 from types import CodeType
 from typing import Literal
@@ -64,12 +65,12 @@ class _Policy(RestrictingNodeTransformer):
             SourceProblem(getattr(node, "lineno", 1), getattr(node, "col_offset", 0), info, "security")
         )
 
-    def visit_Import(self, node: ast.Import) -> ast.AST:
+    def visit_Import(self, node: ast.Import) -> ast.AST | Iterable[ast.AST] | None:
         for alias in node.names:
             self._check_module(node, alias.name)
         return super().visit_Import(node)
 
-    def visit_ImportFrom(self, node: ast.ImportFrom) -> ast.AST:
+    def visit_ImportFrom(self, node: ast.ImportFrom) -> ast.AST | Iterable[ast.AST] | None:
         self._check_module(node, "." * node.level + (node.module or ""))
         return super().visit_ImportFrom(node)
 

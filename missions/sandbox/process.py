@@ -10,6 +10,7 @@ kept (its last few kilobytes) for the worker's log when the child dies unexpecte
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import signal
 import subprocess
@@ -81,7 +82,7 @@ class SandboxProcess:
 
     def _drain_stderr(self) -> None:
         stream = self.proc.stderr
-        assert stream is not None
+        assert isinstance(stream, io.BufferedReader)  # Popen's default buffering
         while chunk := stream.read1(4096):
             self._stderr += chunk
             del self._stderr[:-STDERR_TAIL]

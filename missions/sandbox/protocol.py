@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import json
 import struct
-from typing import Any, BinaryIO
+from typing import IO, Any
 
 #: Requests the child may make, with the argument names each takes.
 OPS: dict[str, frozenset[str]] = {
@@ -55,13 +55,13 @@ def encode(message: dict[str, Any]) -> bytes:
     return _HEADER.pack(len(payload)) + payload
 
 
-def write_frame(stream: BinaryIO, message: dict[str, Any]) -> None:
+def write_frame(stream: IO[bytes], message: dict[str, Any]) -> None:
     """Write one frame and flush (callers hold their own lock when threads share ``stream``)."""
     stream.write(encode(message))
     stream.flush()
 
 
-def _read_exactly(stream: BinaryIO, size: int) -> bytes | None:
+def _read_exactly(stream: IO[bytes], size: int) -> bytes | None:
     chunks, left = [], size
     while left:
         chunk = stream.read(left)
@@ -74,7 +74,7 @@ def _read_exactly(stream: BinaryIO, size: int) -> bytes | None:
     return b"".join(chunks)
 
 
-def read_frame(stream: BinaryIO, max_size: int, allowed: frozenset[str]) -> dict[str, Any] | None:
+def read_frame(stream: IO[bytes], max_size: int, allowed: frozenset[str]) -> dict[str, Any] | None:
     """The next message, or None at end of stream; :class:`ProtocolViolation` for anything that is
     not a JSON object of an ``allowed`` type within ``max_size`` bytes."""
     header = _read_exactly(stream, _HEADER.size)

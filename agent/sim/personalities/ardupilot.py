@@ -102,6 +102,7 @@ class ArduPilot(Personality):
     PARAMS = ARDUPILOT_PARAMS
     ANSWERS = ArduPilotAnswers
     MISSION_SUPPORT = ArduPilotMission
+    mission: ArduPilotMission
     RC_ALWAYS = True
     READY_S = 40.0
     ZERO_POSITION_WITHOUT_ESTIMATE = True

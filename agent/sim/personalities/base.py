@@ -40,7 +40,7 @@ class Command:
         if msg.get_type() == "COMMAND_INT":
             self.is_int = True
             self.frame = msg.frame
-            self.raw_xy = (msg.x, msg.y)
+            self.raw_xy: tuple[int, int] | None = (msg.x, msg.y)
             unset = msg.x == INT32_MAX and msg.y == INT32_MAX
             x, y = (math.nan, math.nan) if unset else (msg.x / 1e7, msg.y / 1e7)
             self.p = (msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z)

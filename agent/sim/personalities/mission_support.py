@@ -90,6 +90,22 @@ class MissionSupport:
     def mission_items(self) -> list[MissionItem]:
         return self.protocol.plans[MISSION]
 
+    # What each firmware decides for itself (px4_mission.py, ardupilot_mission.py).
+    def acceptance_m(self, item: MissionItem) -> float:
+        raise NotImplementedError
+
+    def waypoint_yaw(self, item: MissionItem) -> float | None:
+        raise NotImplementedError
+
+    def takeoff_alt_amsl(self) -> float:
+        raise NotImplementedError
+
+    def mission_rtl(self) -> None:
+        raise NotImplementedError
+
+    def mission_finished(self, landed: bool) -> None:
+        raise NotImplementedError
+
     def mission_takeoff(self, alt_amsl: float) -> None:
         self.v.start_takeoff(alt_amsl)
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import struct
+from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -127,7 +128,7 @@ class Px4(Personality):
     def boot(self) -> None:
         super().boot()
         self.main, self.sub = AUTO, LOITER
-        self.setpoint = None
+        self.setpoint: tuple[str, Any] | None = None
         #: Altitude (AMSL) a takeoff accepted while disarmed climbs to at the next arm.
         self.takeoff_alt: float | None = None
         if not hasattr(self, "events"):
