@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import time
+from typing import Any
 
 import pytest
 
 from tests.ros_probe import wait_until
 from tests.support.fleet import distance_m, flying_stack
+from tests.support.present import present
 
 DRONE = "drone01"
 
@@ -26,7 +28,7 @@ def test_bad_input_gets_a_failure_naming_the_problem_and_never_kills_the_agent(t
         probe.publish_raw("this is not json")
         probe.publish_raw(json.dumps([1, 2, 3]))
         probe.publish_raw("x" * 70_000)
-        cases = {
+        cases: dict[str, dict[str, Any]] = {
             "cmd": {"mode": "action", "cmd": "fly"},
             "lat": {"mode": "action", "cmd": "goto", "lon": 10.0},
             "alt": {"mode": "action", "cmd": "takeoff", "alt": -5},
@@ -60,7 +62,7 @@ def test_bad_input_gets_a_failure_naming_the_problem_and_never_kills_the_agent(t
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
 def test_priority_rules_queue_override_and_reject(tmp_path, autopilot):
     with flying_stack(tmp_path, autopilot, drone_id=DRONE) as (sim, _agent, probe):
-        home = probe.latest(DRONE)["home"]
+        home = present(probe.latest(DRONE))["home"]
         takeoff = arm_and_take_off(probe, 10)
         # goto during takeoff: queued, and the last one wins.
         early = probe.send(DRONE, "goto", lat=home["lat"] + 0.0001, lon=home["lon"], alt=home["alt"] + 10)

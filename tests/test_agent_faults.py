@@ -10,6 +10,7 @@ import pytest
 from tests.isolation import free_port
 from tests.ros_probe import wait_until
 from tests.support.fleet import ROOT, distance_m, flying_stack
+from tests.support.present import present
 
 DRONE = "drone01"
 
@@ -59,7 +60,7 @@ def test_a_lost_flight_controller_is_reported_and_recovered(tmp_path, fault, lon
 def test_rc_takeover_cancels_the_command_and_reports_manual_control(tmp_path, autopilot):
     with flying_stack(tmp_path, autopilot, drone_id=DRONE) as (sim, _agent, probe):
         take_off(probe)
-        home = probe.latest(DRONE)["home"]
+        home = present(probe.latest(DRONE))["home"]
         goto = probe.send(DRONE, "goto", lat=home["lat"] + 0.0005, lon=home["lon"], alt=home["alt"] + 8)
         probe.wait_state(goto, "start", 10)
         sim.fault(fault="rc_takeover", duration_s=600)
@@ -90,7 +91,7 @@ def test_wind_does_not_stop_a_goto_from_reaching_its_target(tmp_path):
     with flying_stack(tmp_path, "px4", drone_id=DRONE) as (sim, _agent, probe):
         sim.fault(fault="wind", speed_mps=4.0, direction_deg=90)
         take_off(probe)
-        home = probe.latest(DRONE)["home"]
+        home = present(probe.latest(DRONE))["home"]
         target = {"lat": home["lat"] + 0.0003, "lon": home["lon"], "alt": home["alt"] + 8}
         goto = probe.send(DRONE, "goto", **target)
         probe.wait_state(goto, "finish", 90)

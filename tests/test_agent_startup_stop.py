@@ -50,7 +50,9 @@ def _stop_line(name: str, anchor: str | None, sig: signal.Signals) -> re.Pattern
     """The one line an agent ends with: stopped during start-up, or stopping its running node."""
     early = rf"agent(: {name})?: stopped by {sig.name} during start-up"
     running = rf".* INFO {name} - Agent stopping"
-    either = {RUNNING: running, CONNECTED: f"{early}|{running}"}.get(anchor, early)
+    either = (
+        early if anchor is None else {RUNNING: running, CONNECTED: f"{early}|{running}"}.get(anchor, early)
+    )
     return re.compile(rf"^{name} +\| ({either})$")
 
 

@@ -14,7 +14,7 @@ from fleet.bridge import cdr
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 
-from load_telemetry import cdr_string, message
+from load_telemetry import cdr_string, message  # type: ignore[import-not-found]  # bench/, on sys.path above
 
 
 @pytest.mark.parametrize("text", ["", "a", "abcd", "héllo ✈", message("load0042", 42, 7)])

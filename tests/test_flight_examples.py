@@ -10,6 +10,7 @@ import pytest
 
 from tests.ros_probe import wait_until
 from tests.support.fleet import distance_m, flying_stack
+from tests.support.present import present
 
 ACCEPTANCE_M = 0.5
 DRONE = "drone01"
@@ -105,7 +106,7 @@ def test_second_validation_flight(tmp_path, autopilot):
         assert 3 < held < 9.5
         assert probe.states_of(land) == ["start", "cancel"]
 
-        home = probe.latest(DRONE)["home"]
+        home = present(probe.latest(DRONE))["home"]
         first_target = {"lat": home["lat"] - 0.000016, "lon": home["lon"] - 0.000237, "alt": home["alt"] + 7}
         first = probe.send(DRONE, "goto", **first_target)
         probe.wait_state(first, "start", 10)

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from tests.support.fleet import ROOT
+from tests.support.present import present
 
 FAKE_NPM = """#!/bin/bash
 echo "npm $*" >> "$NPM_LOG"
@@ -34,7 +35,7 @@ def _tools(tmp: Path, node_version: str | None) -> Path:
     bin_dir = tmp / "bin"
     bin_dir.mkdir()
     for tool in ("bash", "dirname", "cat", "sha256sum", "cut", "find", "sort", "xargs", "sed", "mkdir"):
-        os.symlink(shutil.which(tool), bin_dir / tool)
+        os.symlink(present(shutil.which(tool), tool), bin_dir / tool)
     if node_version is not None:
         usable = node_version.startswith(("20.19", "20.20", "22.12"))
         (bin_dir / "node").write_text(

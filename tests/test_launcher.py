@@ -12,8 +12,9 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from agent.protocol import validate
 from tests.isolation import free_port, free_port_base
@@ -46,12 +47,16 @@ def _listening() -> Iterator[int]:
         yield sock.getsockname()[1]
 
 
-def _run(argv: list[str], **kwargs: object) -> subprocess.CompletedProcess[str]:
+def _run(argv: list[str], **kwargs: Any) -> subprocess.CompletedProcess[str]:
     return subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=60, check=False, **kwargs)
 
 
 def _telemetry_since(probe: RosProbe, drone: str, since_ms: float) -> list[dict[str, object]]:
     return [m for m in probe.messages("/telem") if m.get("droneId") == drone and m["timestamp"] > since_ms]
+
+
+def _sensor_readings(probe: RosProbe, drone: str) -> list[dict[str, object]]:
+    return [m for m in probe.messages("/sensors") if m.get("droneId") == drone]
 
 
 def test_it_launches_a_fleet_restarts_a_killed_agent_and_stops_every_child_on_ctrl_c(tmp_path: Path) -> None:
@@ -72,11 +77,11 @@ def test_it_launches_a_fleet_restarts_a_killed_agent_and_stops_every_child_on_ct
         try:
             for drone in ("drone01", "drone02"):
                 telemetry = wait_until(
-                    lambda d=drone: _telemetry_since(probe, d, 0), 60, f"telemetry of {drone}"
+                    partial(_telemetry_since, probe, drone, 0), 60, f"telemetry of {drone}"
                 )
                 assert validate("telemetry", telemetry[-1]) == telemetry[-1]
                 reading = wait_until(
-                    lambda d=drone: [m for m in probe.messages("/sensors") if m.get("droneId") == d],
+                    partial(_sensor_readings, probe, drone),
                     60,
                     f"a temperature reading of {drone}",
                 )

@@ -16,6 +16,7 @@ import os
 import socket
 import time
 import uuid
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +81,11 @@ def _samples(reader: LiveSocket) -> int:
     return sum(len(f["drones"]) for f in reader.snapshot() if f["type"] == "telemetry")
 
 
+def _round_read(reader: LiveSocket, seq: int) -> bool:
+    """Every sample of rounds 0..``seq`` reached the reader."""
+    return _samples(reader) >= (seq + 1) * DRONES
+
+
 def _telemetry(drone_id: str, seq: int) -> str:
     now_ms = int(time.time() * 1000)
     return json.dumps({"droneId": drone_id, "timestamp": now_ms, "seq": seq, "pad": "x" * 520})
@@ -110,7 +116,7 @@ def test_a_client_that_stops_reading_loses_counted_telemetry_and_does_not_hold_u
             pub.publish(keys.TELEMETRY_BATCH, batch.encode([(d, _telemetry(d, seq)) for d in drones]))
             # The stalled client's copy of the round is flushed with the reader's (same offers,
             # same buckets), before the next round can reach the hub.
-            wait_until(lambda n=seq: _samples(reader) >= (n + 1) * DRONES, 30, f"round {seq}", 0.002)
+            wait_until(partial(_round_read, reader, seq), 30, f"round {seq}", 0.002)
             time.sleep(max(0.0, not_before - time.monotonic()))
         pub.publish(keys.EVENTS, json.dumps(event_to_dict(LogLine(drones[0], 0, LogLevel.INFO, "the end"))))
         reader.wait(lambda f: f["type"] == "events", "the closing event", timeout_s=30)

@@ -72,7 +72,9 @@ def test_the_run_command_serves_the_fleet_restarts_a_killed_process_and_stops_on
         start_new_session=True,
     )  # fmt: skip
     lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(iter(run.stdout.readline, "")), daemon=True)
+    stdout = run.stdout
+    assert stdout is not None
+    reader = threading.Thread(target=lambda: lines.extend(iter(stdout.readline, "")), daemon=True)
     reader.start()
     children: list[psutil.Process] = []
     try:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import struct
 import time
+from typing import Any
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -85,7 +86,7 @@ class Gcs:
         self.conn.mav.mission_ack_send(1, 1, M.MAV_MISSION_ACCEPTED, M.MAV_MISSION_TYPE_MISSION)
         return items
 
-    def ask(self, command: int, msg_id: int, *p: float) -> tuple[int | None, object]:
+    def ask(self, command: int, msg_id: int, *p: float) -> tuple[int | None, Any]:
         """A command answered by a message: the ACK's result and the message, whichever comes
         first (the firmwares differ)."""
         self.conn.mav.command_long_send(1, 1, command, 0, *p, *[0.0] * (7 - len(p)))

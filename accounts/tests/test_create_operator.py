@@ -68,7 +68,7 @@ def test_it_can_create_an_admin_and_print_a_token() -> None:
     assert role_of(user) is Role.ADMIN and user.is_staff
     key = output.strip().rsplit(" ", 1)[-1]
     assert f"API token of 'boss': {key}" in output
-    assert user_of_token(key).pk == user.pk
+    assert getattr(user_of_token(key), "pk", None) == user.pk
 
 
 def test_each_token_it_prints_replaces_the_one_before() -> None:
@@ -76,7 +76,7 @@ def test_each_token_it_prints_replaces_the_one_before() -> None:
     second = _run("ops", "--token").strip().rsplit(" ", 1)[-1]
     assert first != second
     assert user_of_token(first) is None
-    assert user_of_token(second).username == "ops"
+    assert getattr(user_of_token(second), "username", None) == "ops"
 
 
 def test_an_empty_username_is_refused() -> None:

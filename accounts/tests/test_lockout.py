@@ -36,9 +36,11 @@ def _user(name: str, role: Role = Role.OPERATOR) -> Any:
     return user
 
 
-def _login(path: str, username: str, password: str, address: str = "10.0.0.1", **headers: str) -> Any:
+def _login(path: str, username: str, password: str, address: str = "10.0.0.1", **headers: Any) -> Any:
     client = Client()
-    response = client.post(path, {"username": username, "password": password}, REMOTE_ADDR=address, **headers)
+    response: Any = client.post(
+        path, {"username": username, "password": password}, REMOTE_ADDR=address, **headers
+    )
     response.logged_in = "_auth_user_id" in client.session
     return response
 

@@ -39,7 +39,7 @@ def test_an_admin_issues_a_token_and_sees_its_key_once(admin_client: Client) -> 
     assert response.status_code == 200
     shown = _SHOWN_KEY.search(response.content.decode())
     assert shown is not None and shown[1] == "olga"
-    assert user_of_token(shown[2]).pk == user.pk
+    assert getattr(user_of_token(shown[2]), "pk", None) == user.pk
     listing = admin_client.get("/admin/accounts/apitoken/").content.decode()
     assert "olga" in listing and shown[2] not in listing
 
@@ -61,4 +61,4 @@ def test_a_user_with_a_token_gets_no_second_one_from_the_admin(admin_client: Cli
     response = admin_client.post("/admin/accounts/apitoken/add/", {"user": user.pk})
     assert response.status_code == 200  # the form again, with its error
     assert b"already exists" in response.content
-    assert user_of_token(key).pk == user.pk
+    assert getattr(user_of_token(key), "pk", None) == user.pk

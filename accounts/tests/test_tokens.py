@@ -58,7 +58,7 @@ def test_the_user_is_read_as_the_orm_reads_it() -> None:
     fresh = get_user_model().objects.get(pk=user.pk)
     for field in get_user_model()._meta.concrete_fields:
         assert getattr(found, field.attname) == getattr(fresh, field.attname), field.name
-    assert found.last_login.tzinfo is not None
+    assert found is not None and found.last_login.tzinfo is not None
 
 
 def test_an_unknown_token_has_no_user() -> None:
@@ -70,7 +70,7 @@ def test_an_unknown_token_has_no_user() -> None:
 
 def test_an_inactive_users_token_is_found_but_refused() -> None:
     _, key = _token("gone", Role.OPERATOR, is_active=False)
-    assert user_of_token(key).is_active is False  # the websocket's check decides on it too
+    assert getattr(user_of_token(key), "is_active", None) is False  # the websocket's check decides on it too
     with pytest.raises(AuthenticationFailed, match="inactive"):
         TokenRoleAuthentication().authenticate_credentials(key)
 
@@ -103,7 +103,7 @@ def test_a_new_token_replaces_the_old_one() -> None:
     user, first = _token("renewed", Role.OPERATOR)
     second = issue_token(user)
     assert user_of_token(first) is None
-    assert user_of_token(second).pk == user.pk
+    assert getattr(user_of_token(second), "pk", None) == user.pk
     assert ApiToken.objects.filter(user=user).count() == 1
 
 

@@ -45,16 +45,13 @@ def migrate(database_url: str) -> None:
 
 
 class BridgeProcess(ManagedProcess):
-    """``python manage.py fleet_bridge`` with its own topics, Redis database and SQLite file."""
+    """``python manage.py fleet_bridge`` with its own topics, Redis database and SQLite file;
+    ``env`` are more environment variables of the bridge."""
 
-    def __init__(
-        self,
-        redis_url: str,
-        database_url: str,
-        topics: dict[str, str],
-        argv: tuple[str, ...] = ("manage.py", "fleet_bridge"),
-        **env: str,
-    ):
+    #: The bridge's command line after the interpreter (a subclass runs another entry point).
+    ARGV: tuple[str, ...] = ("manage.py", "fleet_bridge")
+
+    def __init__(self, redis_url: str, database_url: str, topics: dict[str, str], **env: str):
         self.redis = redis.Redis.from_url(redis_url, decode_responses=True)
         self.redis.delete(keys.ALIVE)
         variables = {
@@ -69,7 +66,7 @@ class BridgeProcess(ManagedProcess):
             "FLEETDECK_BRIDGE_DB_FLUSH_MS": "100",
             **env,
         }
-        super().__init__(f"bridge-{uuid.uuid4().hex[:6]}", [sys.executable, *argv], variables)
+        super().__init__(f"bridge-{uuid.uuid4().hex[:6]}", [sys.executable, *self.ARGV], variables)
         wait_for(self._alive, 60, "the bridge's alive key")
 
     def _alive(self) -> bool:

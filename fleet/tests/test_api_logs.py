@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from datetime import UTC, datetime
+from typing import Any
 
 import pytest
 from rest_framework.test import APIClient
@@ -30,7 +31,7 @@ def logged(seed: FleetSeed) -> FleetSeed:
     return seed
 
 
-def _lines(response) -> list[str]:  # type: ignore[no-untyped-def]
+def _lines(response: Any) -> list[str]:
     assert response.status_code == 200, response.content
     assert response["Content-Type"] == "text/plain; charset=utf-8"
     return b"".join(response.streaming_content).decode().splitlines()

@@ -19,6 +19,7 @@ from fleet.client import FleetClient
 from fleet.domain.errors import DroneNotAssignable, DroneNotForgettable, DroneNotFound
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
+from fleet.redis_values import text
 from fleet.tests import hooks, messages
 from fleet.tests.support import (
     BridgeProcess,
@@ -30,6 +31,7 @@ from fleet.tests.support import (
     wait_record,
     wait_rows,
 )
+from tests.support.present import present, stored_json
 
 ALICE = CommandSource(SourceKind.USER, "alice")
 
@@ -44,7 +46,7 @@ def test_it_registers_a_drone_from_its_first_telemetry(drone_node: DroneNode, rd
     rec = wait_record(rdb, "reg01", lambda r: r["state"] == "ready", "state ready")
     assert "reg01" in rdb.smembers(keys.DRONES)
     assert rec["telem"]["droneId"] == "reg01"
-    telem = json.loads(rdb.get(keys.telem("reg01")))
+    telem = stored_json(rdb.get(keys.telem("reg01")))
     assert telem["receivedMs"] >= telem["timestamp"] - 1000
     assert telem["battery"] == {"remaining_percent": 0.98, "voltage": 12.15}
 
@@ -59,7 +61,7 @@ def test_it_publishes_every_telemetry_message_on_the_drone_channel(
             drone_node.publish("telem", messages.telemetry("chan01", heading=float(i)))
         wait_for(lambda: len(sub.snapshot()) >= 50, 15, "50 telemetry messages on the channel")
         assert [m["heading"] for m in sub.snapshot()] == [float(i) for i in range(50)]
-        latest = json.loads(rdb.get(keys.telem("chan01")))
+        latest = stored_json(rdb.get(keys.telem("chan01")))
         assert latest["heading"] == 49.0
     finally:
         sub.close()
@@ -128,7 +130,7 @@ def test_it_drops_malformed_messages_counts_them_and_stays_alive(
     wait_record(rdb, "good01", lambda r: r["state"] == "ready", "the valid message after the garbage")
 
     def counted() -> dict[str, int] | None:
-        now = {k: int(v) for k, v in rdb.hgetall(keys.COUNTERS).items()}
+        now = {text(k): int(v) for k, v in rdb.hgetall(keys.COUNTERS).items()}
         delta = {k: now.get(k, 0) - before.get(k, 0) for k in now}
         wanted = [f"dropped.telemetry.{reason}" for reason in bad]
         return delta if all(delta.get(k, 0) >= 3 for k in wanted) else None
@@ -169,7 +171,7 @@ def test_it_attaches_a_sensor_and_removes_it_after_its_timeout(
             lambda e: e["event"] == "SensorLost" and e["drone_id"] == "sens01", "SensorLost", 10
         )
         assert lost["sensor_type"] == "temperature"
-        assert record(rdb, "sens01")["sensors"] == []
+        assert present(record(rdb, "sens01"))["sensors"] == []
     finally:
         events.close()
 
@@ -338,7 +340,7 @@ def test_a_mission_drone_in_error_fires_the_mission_end_hook(
     drone_node.publish("telem", messages.telemetry("mis01"))
     wait_record(rdb, "mis01", lambda r: r["state"] == "ready", "ready")
     client.assign_mission("mis01", "m-42")
-    assert record(rdb, "mis01")["mission"] == "m-42"
+    assert present(record(rdb, "mis01"))["mission"] == "m-42"
     with pytest.raises(DroneNotAssignable):
         client.assign_mission("mis01", "m-other")
     drone_node.publish("telem", messages.telemetry("mis01", heading=1.0))
@@ -362,7 +364,7 @@ def test_a_mission_drone_in_error_fires_the_mission_end_hook(
     calls = wait_for(lambda: rdb.lrange(hooks.CALLS_KEY, 0, -1), 10, "the hook to be called")
     assert [json.loads(c)["mission_id"] for c in calls] == ["m-42"]
     client.release_mission("mis01", "m-42")
-    assert record(rdb, "mis01")["mission"] is None
+    assert present(record(rdb, "mis01"))["mission"] is None
 
 
 def test_it_publishes_the_ground_heartbeat(drone_node: DroneNode, rdb: redis.Redis) -> None:

@@ -10,6 +10,7 @@ import pytest
 import redis
 
 from fleet.bridge import keys
+from fleet.redis_values import text
 from fleet.tests import messages
 from fleet.tests.conftest import BRIDGE_ENV
 from fleet.tests.support import BridgeProcess, DroneNode, record, wait_for, wait_record
@@ -40,7 +41,7 @@ def test_new_drones_beyond_the_limit_are_dropped_and_counted(
     drone_node.publish("telem", messages.telemetry(known[0], heading=42.0))
 
     def counted() -> dict[str, str] | None:
-        counters = rdb.hgetall(keys.COUNTERS)
+        counters = {text(k): text(v) for k, v in rdb.hgetall(keys.COUNTERS).items()}
         telemetry = int(counters.get("dropped.telemetry.fleet_full", 0))
         return counters if telemetry == len(flood) and "dropped.sensor.fleet_full" in counters else None
 

@@ -17,6 +17,7 @@ from fleet.domain.settings import FleetSettings
 from fleet.tests import messages
 from fleet.tests.conftest import BRIDGE_ENV
 from fleet.tests.support import BridgeProcess, DroneNode, Subscriber, wait_for, wait_record
+from tests.support.present import present, stored_json
 from webapp.redis_server import RedisServer
 
 
@@ -62,16 +63,20 @@ def test_a_redis_restarted_empty_gets_the_live_state_back(
         views = {v.drone.drone_id: v for v in client.drones()}
         assert views["rr02"].drone.mission_id == "m-9"
         for drone_id in ("rr01", "rr02"):
-            assert views[drone_id].telemetry is not None
-            assert views[drone_id].telemetry["heading"] == 12.5
-            assert json.loads(rdb.get(keys.record(drone_id)))["state"] == before[drone_id]["state"]
+            telemetry = views[drone_id].telemetry
+            assert telemetry is not None and telemetry["heading"] == 12.5
+            assert stored_json(rdb.get(keys.record(drone_id)))["state"] == before[drone_id]["state"]
         assert wait_for(lambda: client.counters().get("redis.state_rebuilt"), 10, "the counter") >= 1
         assert "Redis has lost the live state" in bridge.output()
         assert bridge.proc.poll() is None
 
         # And the bridge goes on as before.
         node.publish("telem", messages.telemetry("rr01", heading=99.0))
-        wait_for(lambda: client.drone("rr01").telemetry["heading"] == 99.0, 10, "new telemetry")
+        wait_for(
+            lambda: (present(client.drone("rr01")).telemetry or {}).get("heading") == 99.0,
+            10,
+            "new telemetry",
+        )
     finally:
         bridge.stop()
         node.close()

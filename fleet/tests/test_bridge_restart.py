@@ -14,6 +14,7 @@ from fleet.domain.settings import FleetSettings
 from fleet.tests import messages
 from fleet.tests.conftest import BRIDGE_ENV
 from fleet.tests.support import BridgeProcess, DroneNode, db_rows, record, wait_for, wait_record
+from tests.support.present import present
 
 
 def test_a_restarted_bridge_keeps_missions_and_flushes_its_batches_on_sigterm(
@@ -55,7 +56,7 @@ def test_a_restarted_bridge_keeps_missions_and_flushes_its_batches_on_sigterm(
             node.wait_matched()
             node.publish("telem", messages.telemetry("keep01", heading=99.0))
             wait_for(lambda: json_heading(rdb) == 99.0, 10, "telemetry through the new bridge")
-            rec = record(rdb, "keep01")
+            rec = present(record(rdb, "keep01"))
             assert rec["mission"] == "m-7"
             assert [s["type"] for s in rec["sensors"]] == ["temperature"]
             assert rec["state"] == "ready"

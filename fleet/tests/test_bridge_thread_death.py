@@ -27,6 +27,12 @@ THREADS = ["redis-writer", "ingest", "db-writer", "command-pump", "monitor", "ro
 HEARTBEAT_MS = 50
 
 
+class FaultyBridge(BridgeProcess):
+    """The bridge with a thread that dies on request (fleet/tests/faulty_bridge.py)."""
+
+    ARGV = ("-m", "fleet.tests.faulty_bridge")
+
+
 def _death_ms(output: str, thread: str) -> int:
     """When the bridge logged the death (its log's local time, as this process reads it)."""
     line = re.search(rf"^(\S+ \S+) CRITICAL fleet\.bridge: bridge thread '{thread}' died", output, re.M)
@@ -45,11 +51,10 @@ def test_a_dying_thread_stops_the_heartbeat_and_the_process(
 ) -> None:
     trigger = tmp_path / "fire"
     node = DroneNode(topics)
-    bridge = BridgeProcess(
+    bridge = FaultyBridge(
         bridge_redis_url,
         f"sqlite:///{bridge_db}",
         topics,
-        argv=("-m", "fleet.tests.faulty_bridge"),
         FLEETDECK_TEST_FAULT=thread,
         FLEETDECK_TEST_FAULT_FILE=str(trigger),
         **{**BRIDGE_ENV, "FLEETDECK_HEARTBEAT_PERIOD_MS": str(HEARTBEAT_MS)},

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import pytest
 import redis
@@ -17,6 +18,7 @@ from fleet.domain.errors import DroneAssignedToMission, DroneNotFound, DroneTime
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
 from fleet.tests import messages
+from tests.support.present import stored_json
 
 ALICE = CommandSource(SourceKind.USER, "alice")
 
@@ -37,7 +39,7 @@ def _store(client: FleetClient, drone: Drone, received_ms: int) -> None:
     client.redis.set(keys.telem(drone.drone_id), json.dumps(telem))
 
 
-def _ready(drone_id: str, **fields: object) -> Drone:
+def _ready(drone_id: str, **fields: Any) -> Drone:
     telem = messages.telemetry(drone_id)
     return Drone(drone_id, registered_ms=telem["timestamp"], last_message_ms=1, telemetry=telem,
                  state=DroneState.READY, **fields)  # fmt: skip
@@ -60,10 +62,10 @@ def test_the_latest_telemetry_key_keeps_a_drone_alive_whose_record_is_old(client
 
     _store(client, _ready("d1"), received_ms=codec.now_ms())
     view = client.drone("d1")
-    assert view is not None and view.drone.last_message_ms > 1
-    assert "receivedMs" not in view.telemetry
+    assert view is not None and (view.drone.last_message_ms or 0) > 1
+    assert view.telemetry is not None and "receivedMs" not in view.telemetry
     cmd_id = client.send_command("d1", {"mode": "action", "cmd": "arm"}, ALICE)
-    queued = json.loads(client.redis.rpop(keys.COMMANDS))
+    queued = stored_json(client.redis.rpop(keys.COMMANDS))
     assert queued["message"]["cmdId"] == cmd_id and queued["message"]["droneId"] == "d1"
     assert queued["source"] == {"kind": "user", "name": "alice", "missionId": None}
     assert [v.drone.drone_id for v in client.drones()] == ["d1"]
@@ -113,7 +115,7 @@ def test_a_wait_longer_than_the_redis_socket_timeout_ends_in_none_not_an_error(c
     cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "start", 6)
     assert status is None
     assert 6 <= time.monotonic() - started < 30  # it waited its timeout, and ended
-    queued = json.loads(client.redis.lindex(keys.COMMANDS, 0))
+    queued = stored_json(client.redis.lindex(keys.COMMANDS, 0))
     assert queued["message"]["cmdId"] == cmd_id and queued["reply"] is True
 
 
@@ -126,11 +128,13 @@ def test_send_and_wait_returns_the_statuses_from_the_reply_list_in_order(client:
     bridge.answer([("start", False), ("finish", True)])
     cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "end", 5)
     bridge.join()
+    assert status is not None
     assert (status["state"], status["terminal"], status["cmdId"]) == ("finish", True, cmd_id)
     assert client.redis.lrange(keys.cmd_reply("d1", cmd_id), 0, -1) == []  # "start" was read first
     bridge.answer([("start", False), ("finish", True)])
     cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "start", 5)
     bridge.join()
+    assert status is not None
     assert (status["state"], status["terminal"]) == ("start", False)
 
 

@@ -12,7 +12,12 @@ from fleet.bridge.counters import Counters, RateLimitedLog
 
 def test_take_returns_the_increments_since_the_last_take_and_totals_keep_counting() -> None:
     counters = Counters()
-    threads = [threading.Thread(target=lambda: [counters.incr("a") for _ in range(1000)]) for _ in range(4)]
+
+    def count() -> None:
+        for _ in range(1000):
+            counters.incr("a")
+
+    threads = [threading.Thread(target=count) for _ in range(4)]
     for t in threads:
         t.start()
     for t in threads:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import threading
+from collections.abc import Mapping
 from typing import Any
 
 from rclpy.serialization import serialize_message
@@ -16,6 +17,7 @@ from fleet.bridge.db_writer import DbWriter
 from fleet.bridge.hooks import HookRunner
 from fleet.bridge.ingest import Ingest
 from fleet.bridge.redis_writer import RedisWriter
+from fleet.domain.events import Event
 from fleet.domain.settings import FleetSettings
 from fleet.domain.updater import StatusUpdater
 from fleet.tests import messages
@@ -70,7 +72,7 @@ def test_a_status_is_handled_before_a_backlog_of_telemetry_is_worked_off() -> No
     telemetry_handled_at_status: list[int] = []
     apply_status = ingest.updater.apply_status
 
-    def spy(msg: dict[str, object]) -> list[object]:
+    def spy(msg: Mapping[str, Any]) -> list[Event]:
         telemetry_handled_at_status.append(counters.totals()["received.telemetry"] - ingest.backlog())
         return apply_status(msg)
 

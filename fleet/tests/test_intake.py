@@ -15,13 +15,14 @@ from fleet.tests import messages
 VALID = messages.telemetry("drone01")
 
 
-def _mutations() -> list[tuple[str, Any]]:
+def _mutations() -> list[tuple[str, Any, bool]]:
     """(path, value) pairs, each breaking or stretching one field; None path value means delete."""
     delete = object()
     cases: list[tuple[str, Any]] = []
     for key in VALID:
         cases.append((key, delete))
-        for value in (None, True, 1, -1, 1.5, "x", [], {}, 10**20, 2.0):
+        values: tuple[Any, ...] = (None, True, 1, -1, 1.5, "x", [], {}, 10**20, 2.0)
+        for value in values:
             cases.append((key, value))
     nested = {
         "battery.remaining_percent": (None, 0, 1, 1.01, -0.1, True, "0.5", delete),

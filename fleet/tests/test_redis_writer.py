@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import pytest
 import redis
@@ -14,6 +15,7 @@ from fleet.bridge import batch as telemetry_batch
 from fleet.bridge import keys
 from fleet.bridge.counters import Counters
 from fleet.bridge.redis_writer import RedisWriter
+from tests.support.present import stored_json
 
 
 @pytest.fixture
@@ -47,7 +49,9 @@ def test_one_batch_sets_the_newest_telemetry_and_publishes_every_message(clean: 
     pubsub.subscribe(keys.EVENTS)
     time.sleep(0.1)
     sent = [("a1", telemetry("a1", 1)), ("b2", telemetry("b2", 2)), ("a1", telemetry("a1", 3))]
-    ops = [("telem", drone_id, raw, 1000 + i) for i, (drone_id, raw) in enumerate(sent)]
+    ops: list[tuple[Any, ...]] = [
+        ("telem", drone_id, raw, 1000 + i) for i, (drone_id, raw) in enumerate(sent)
+    ]
     ops[1:1] = [
         ("record", "c3", '{"droneId":"c3"}'),
         ("pub", keys.EVENTS, "e1"),
@@ -65,8 +69,8 @@ def test_one_batch_sets_the_newest_telemetry_and_publishes_every_message(clean: 
     assert per_drone == [(keys.telem_channel(d), raw) for d, raw in sent]
     [batch] = [raw for channel, raw in got if channel == keys.TELEMETRY_BATCH]
     assert list(telemetry_batch.decode(batch)) == sent
-    assert json.loads(clean.get(keys.telem("a1"))) == {**json.loads(sent[2][1]), "receivedMs": 1002}
-    assert json.loads(clean.get(keys.telem("b2"))) == {**json.loads(sent[1][1]), "receivedMs": 1001}
+    assert stored_json(clean.get(keys.telem("a1"))) == {**json.loads(sent[2][1]), "receivedMs": 1002}
+    assert stored_json(clean.get(keys.telem("b2"))) == {**json.loads(sent[1][1]), "receivedMs": 1001}
     assert clean.smembers(keys.DRONES) == {"a1", "b2", "c3"}
     assert counters.totals() == {"written.telemetry": 3}
     pubsub.close()
@@ -121,6 +125,6 @@ def test_a_forget_between_two_registrations_of_one_batch_keeps_their_order(clean
     writer.start()  # everything above is one batch
     writer.stop()
     assert clean.smembers(keys.DRONES) == {"f1"}
-    assert json.loads(clean.get(keys.record("f1")))["n"] == 2
+    assert stored_json(clean.get(keys.record("f1")))["n"] == 2
     assert clean.get(keys.telem("f1")) is None  # the latest telemetry went with the first life
     assert clean.get(keys.record("g2")) is None

@@ -83,7 +83,7 @@ def test_an_unwatched_thread_goes_to_the_previous_hook(watch: tuple[ThreadWatch,
     w.uninstall()
     seen: list[str] = []
     previous = threading.excepthook
-    threading.excepthook = lambda args: seen.append(args.thread.name)
+    threading.excepthook = lambda args: seen.append(getattr(args.thread, "name", ""))
     try:
         w.install()
 

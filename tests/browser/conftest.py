@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import pytest
 import redis
-from playwright.sync_api import Browser, Page
+from playwright.sync_api import Browser, Page, ViewportSize
 
 from tests.support.browser import ChromiumMissing, ConsoleWatch, chromium, log_in
 from tests.support.ground import Api, GroundStation
@@ -37,7 +37,7 @@ WEB_ENV = {
     "FLEETDECK_GROUND_POSITION": GROUND_POSITION,
     "FLEETDECK_CMD_WAIT_MAX_S": "120",
 }
-VIEWPORT = {"width": 1366, "height": 768}
+VIEWPORT: ViewportSize = {"width": 1366, "height": 768}
 #: Simulated time runs twice as fast as wall time. Not faster: the autopilot disarms a drone left
 #: armed on the ground after 10 simulated seconds, and on a loaded machine the take-off that
 #: follows an arm can take seconds to arrive.
@@ -108,7 +108,7 @@ def open_page(stack: Stack, browser: Browser) -> Iterator[Callable[[Person], Bro
     of the test, the page must have logged no console error."""
     opened: list[tuple[BrowserPage, object]] = []
 
-    def open_as(person: Person | None, viewport: dict[str, int] = VIEWPORT) -> BrowserPage:
+    def open_as(person: Person | None, viewport: ViewportSize = VIEWPORT) -> BrowserPage:
         """Logged in as ``person``; None: a visitor, on a blank page."""
         context = browser.new_context(viewport=viewport)
         page = context.new_page()

@@ -7,6 +7,7 @@ the page recovering from a dropped websocket. Screenshots go to var/screenshots/
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 from playwright.sync_api import Page, expect
@@ -149,7 +150,7 @@ def test_the_simulated_drones_are_drawn_on_the_map_where_they_are_and_move_with_
     page = open_page(stack.viewer).page
     wait_live(page)
     for drone_id in DRONES:
-        wait_until(lambda d=drone_id: on_map(page, d), 20, f"{drone_id} on the map")
+        wait_until(partial(on_map, page, drone_id), 20, f"{drone_id} on the map")
         seen = on_map(page, drone_id)
         assert seen["drawn"] is not None, seen
         # Drawn where Leaflet itself puts the drone's position, and the canvas is painted there.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import pytest
 
@@ -343,7 +344,7 @@ def test_an_offboard_command_starts_offboard_automatically(rig: Rig) -> None:
     ],
 )
 def test_each_offboard_command_sends_its_setpoint_in_its_units(
-    rig: Rig, cmd: str, params: dict[str, float], fields: dict[str, float]
+    rig: Rig, cmd: str, params: dict[str, Any], fields: dict[str, float]
 ) -> None:
     rig.flying()
     rig.send(cmd, **params)
@@ -392,7 +393,7 @@ def test_disarm_succeeds_without_a_system_disarm(rig: Rig) -> None:
 
 
 def test_every_command_but_arm_needs_the_drone_armed(rig: Rig) -> None:
-    for cmd, params in [
+    cases: list[tuple[str, dict[str, Any]]] = [
         ("land", {}),
         ("goto", {"lat": 40.6, "lon": -8.6}),
         ("move", {"y": 1}),
@@ -400,7 +401,8 @@ def test_every_command_but_arm_needs_the_drone_armed(rig: Rig) -> None:
         ("cancel", {}),
         ("start_offboard", {}),
         ("velocity_ned", {"north": 1}),
-    ]:
+    ]
+    for cmd, params in cases:
         rig.send(cmd, **params)
         assert rig.last()["state"] == "failure", cmd
         assert rig.last()["reason"] == "disarmed", cmd
@@ -436,7 +438,7 @@ def test_a_move_after_a_takeoff_starts_at_the_takeoff_altitude_not_where_the_cli
 
 def test_relative_moves_start_from_the_last_target_reached_so_errors_do_not_add_up(rig: Rig) -> None:
     rig.flying(3.0, heading_deg=90.0)
-    targets = []
+    targets: list[GlobalPosition] = []
     for _ in range(3):
         rig.send("move", y=10, z=3)
         target: GlobalTarget = rig.fc.calls[-1][1][0]
@@ -447,8 +449,8 @@ def test_relative_moves_start_from_the_last_target_reached_so_errors_do_not_add_
         rig.tick()
         assert rig.take()[-1] == ("move", "finish")
     start = targets[0]
-    for i, target in enumerate(targets[1:], start=1):
-        north, east, down = geo.ned_between(start, target)
+    for i, reached in enumerate(targets[1:], start=1):
+        north, east, down = geo.ned_between(start, reached)
         assert (north, east, down) == (
             pytest.approx(0, abs=0.01),
             pytest.approx(10 * i, abs=0.01),
@@ -473,5 +475,7 @@ def test_after_a_cancel_a_move_starts_where_the_drone_is(rig: Rig) -> None:
     rig.send("cancel")
     rig.send("move", y=10)
     target: GlobalTarget = rig.fc.calls[-1][1][0]
-    north, _east, _down = geo.ned_between(rig.fc.state().position, _pos(target))
+    position = rig.fc.state().position
+    assert position is not None
+    north, _east, _down = geo.ned_between(position, _pos(target))
     assert north == pytest.approx(10, abs=0.01)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
 from agent.control.tests.fakes import Rig
@@ -70,7 +72,7 @@ def test_land_during_takeoff_cancels_it_and_the_queued_goto(rig: Rig) -> None:
 @pytest.mark.parametrize("blocking", ["land", "return"])
 @pytest.mark.parametrize(("cmd", "params"), [("goto", {"lat": 40.634, "lon": -8.66}), ("move", {"y": 5})])
 def test_goto_and_move_are_refused_during_land_and_return(
-    rig: Rig, blocking: str, cmd: str, params: dict[str, float]
+    rig: Rig, blocking: str, cmd: str, params: dict[str, Any]
 ) -> None:
     rig.fc.climb(10.0)
     rig.tick()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import socket
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Literal
 
 import pytest
 
@@ -13,8 +14,10 @@ from agent.launch.plan import LaunchError
 from agent.launch.ports import TCP, UDP, _Convention, choose_ports
 from tests.isolation import free_port_base
 
+Transport = Literal["udp", "tcp"]
 
-def _convention(protocol: str, step: int, count: int) -> _Convention:
+
+def _convention(protocol: Transport, step: int, count: int) -> _Convention:
     base = free_port_base(count * 3, step, protocol)  # room for the default block and two more
     return _Convention(protocol, f"--{protocol}-base", base, step)
 
@@ -33,13 +36,17 @@ def _held(protocol: str, port: int) -> Iterator[None]:
 
 
 @pytest.mark.parametrize(("protocol", "step"), [("udp", 1), ("tcp", 10)])
-def test_the_default_block_is_used_when_every_port_of_it_is_free(protocol: str, step: int) -> None:
+def test_the_default_block_is_used_when_every_port_of_it_is_free(
+    protocol: Literal["udp", "tcp"], step: int
+) -> None:
     convention = _convention(protocol, step, 3)
     assert convention.choose(None, 3) == (convention.default, "")
 
 
 @pytest.mark.parametrize(("protocol", "step"), [("udp", 1), ("tcp", 10)])
-def test_a_taken_default_moves_the_fleet_to_the_next_free_block_and_says_so(protocol: str, step: int) -> None:
+def test_a_taken_default_moves_the_fleet_to_the_next_free_block_and_says_so(
+    protocol: Literal["udp", "tcp"], step: int
+) -> None:
     convention = _convention(protocol, step, 3)
     taken = convention.default + 2 * step  # the third vehicle's port
     with _held(protocol, taken):
@@ -53,7 +60,9 @@ def test_a_taken_default_moves_the_fleet_to_the_next_free_block_and_says_so(prot
 
 
 @pytest.mark.parametrize(("protocol", "step"), [("udp", 1), ("tcp", 10)])
-def test_a_given_base_with_a_taken_port_is_refused_naming_the_option(protocol: str, step: int) -> None:
+def test_a_given_base_with_a_taken_port_is_refused_naming_the_option(
+    protocol: Literal["udp", "tcp"], step: int
+) -> None:
     convention = _convention(protocol, step, 2)
     taken = convention.default + step
     with _held(protocol, taken), pytest.raises(LaunchError) as refusal:

@@ -142,6 +142,7 @@ def test_watch_returns_a_child_whose_exit_a_restart_cannot_mend(code: str, resta
     died = supervisor.watch(threading.Event(), poll_s=0.02)
     assert died is child
     (line,) = [line for line in out.getvalue().splitlines() if line.startswith("launcher: drone02 (pid")]
+    assert child.process is not None
     assert line.endswith(f"exited with status {child.process.returncode}: {why}, {child.last_line}")
     assert child.restarts == 0
     supervisor.stop_all()

@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import yaml
 
@@ -25,6 +26,8 @@ READY_AFTER_S = 3.0
 
 #: PX4's offboard-loss failsafe (seconds of missed setpoints, sim time) at its default, 1 s.
 PX4_OFFBOARD_LOSS_S = 1.0
+
+T = TypeVar("T")
 
 
 def start_simulator(
@@ -48,12 +51,7 @@ def start_simulator(
         os.unlink(config.name)  # read at start-up
 
 
-def wait_for(
-    get_state: Callable[[], VehicleState],
-    predicate: Callable[[VehicleState], bool],
-    timeout_s: float,
-    what: str,
-) -> VehicleState:
+def wait_for(get_state: Callable[[], T], predicate: Callable[[T], bool], timeout_s: float, what: str) -> T:
     deadline = time.monotonic() + timeout_s
     state = get_state()
     while time.monotonic() < deadline:
@@ -64,14 +62,21 @@ def wait_for(
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}; last state {state}")
 
 
-def offset(origin: GlobalPosition, north_m: float, east_m: float, up_m: float) -> GlobalPosition:
+def known(position: GlobalPosition | None) -> GlobalPosition:
+    """A position the test relies on having (``VehicleState.position`` and ``home`` may be None)."""
+    assert position is not None, "the vehicle has reported no position"
+    return position
+
+
+def offset(origin: GlobalPosition | None, north_m: float, east_m: float, up_m: float) -> GlobalPosition:
+    origin = known(origin)
     lat = origin.lat_deg + math.degrees(north_m / 6_371_000.0)
     lon = origin.lon_deg + math.degrees(east_m / (6_371_000.0 * math.cos(math.radians(origin.lat_deg))))
     return GlobalPosition(lat, lon, origin.alt_amsl_m + up_m)
 
 
-def distance_m(a: GlobalPosition, b: GlobalPosition) -> float:
-    north, east, down = geo.ned_between(a, b)
+def distance_m(a: GlobalPosition | None, b: GlobalPosition | None) -> float:
+    north, east, down = geo.ned_between(known(a), known(b))
     return math.sqrt(north * north + east * east + down * down)
 
 

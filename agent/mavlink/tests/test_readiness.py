@@ -14,7 +14,7 @@ import time
 import pytest
 
 from agent.mavlink.connection import mavutil
-from agent.mavlink.tests.simulator import ready, wait_for
+from agent.mavlink.tests.simulator import known, ready, wait_for
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -37,7 +37,7 @@ def test_no_position_after_boot_is_said_once_and_does_not_re_request_streams(fly
 
 def test_arming_px4_with_a_takeoff_left_pending_does_not_climb(fly) -> None:
     sim, fc = fly("px4", "udp")
-    home = ready(fc).home
+    home = known(ready(fc).home)
     nan = math.nan
     # Another client asked for a takeoff while disarmed: PX4 v1.15 accepts it and waits in TAKEOFF.
     fc.link.command_ok("test", mavlink.MAV_CMD_NAV_TAKEOFF, (nan, 0, 0, nan, nan, nan, home.alt_amsl_m + 5))

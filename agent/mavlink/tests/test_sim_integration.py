@@ -14,6 +14,7 @@ from agent.mavlink.tests.simulator import (
     SPEEDUP,
     distance_m,
     heading_error,
+    known,
     offset,
     ready,
     take_off,
@@ -54,12 +55,12 @@ def test_it_flies_takeoff_goto_heading_hold_offboard_and_land(flight) -> None:
     fc.hold()
     assert wait_for(fc.state, lambda s: s.flight_mode == "hold", 5.0, "hold").armed
 
-    start_east = geo.ned_between(home, fc.state().position)[1]
+    start_east = geo.ned_between(known(home), known(fc.state().position))[1]
     fc.start_offboard(Setpoint("velocity_ned", east_mps=2.0))
     wait_for(fc.state, lambda s: s.flight_mode == "offboard", 5.0, "offboard mode")
     wait_for(
         fc.state,
-        lambda s: geo.ned_between(home, s.position)[1] > start_east + 4.0,
+        lambda s: geo.ned_between(known(home), known(s.position))[1] > start_east + 4.0,
         15.0,
         "moving east under offboard velocity",
     )
@@ -155,5 +156,10 @@ def test_it_rerequests_streams_and_home_after_a_reboot(flight) -> None:
 def assert_positions_flow(fc: Any, within_s: float = 3.0) -> None:
     """GLOBAL_POSITION_INT keeps arriving (ArduPilot streams only what was asked for)."""
     seen = threading.Event()
-    fc.link.message_hooks.append(lambda m: m.get_type() == "GLOBAL_POSITION_INT" and seen.set())
+
+    def hook(message: Any) -> None:
+        if message.get_type() == "GLOBAL_POSITION_INT":
+            seen.set()
+
+    fc.link.message_hooks.append(hook)
     assert seen.wait(within_s), "no GLOBAL_POSITION_INT after the link came back"

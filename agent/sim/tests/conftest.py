@@ -125,6 +125,7 @@ class Client:
 
     # --- ground truth -------------------------------------------------------------------------
     def control(self, **req) -> dict:
+        assert self.sim.control is not None, "the simulator was started without a control port"
         return request(self.sim.control.port, {"vehicle": self.index, **req})
 
     def state(self) -> dict:
@@ -185,7 +186,9 @@ def make_sim() -> Iterator[Callable[..., tuple[Simulator, Client]]]:
         sim.start()
         if transport == "tcp":
             listen_sink.close()
-            conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{sim.vehicles[0].tcp.port}", source_system=255)
+            tcp = sim.vehicles[0].tcp
+            assert tcp is not None
+            conn = mavutil.mavlink_connection(f"tcp:127.0.0.1:{tcp.port}", source_system=255)
         else:
             conn = listen
         client = Client(conn, sim)

@@ -104,7 +104,8 @@ def test_it_ignores_position_targets_outside_guided_and_echoes_them_in_amsl(make
     assert set_mode(c, LOITER) == M.MAV_RESULT_ACCEPTED
     target(c, lat, lon, 10)
     time.sleep(0.3)
-    assert distance_m(*[c.state()[k] for k in ("lat", "lon")], start["lat"], start["lon"]) < 0.2
+    now = c.state()
+    assert distance_m(now["lat"], now["lon"], start["lat"], start["lon"]) < 0.2
     assert set_mode(c, GUIDED) == M.MAV_RESULT_ACCEPTED
     target(c, lat, lon, 10)
     c.set_interval(M.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT, 4)

@@ -110,6 +110,7 @@ def test_the_cli_prints_one_line_per_vehicle_and_stops_on_sigterm():
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
+        assert proc.stdout is not None
         lines = [proc.stdout.readline() for _ in range(4)]
     finally:
         proc.terminate()

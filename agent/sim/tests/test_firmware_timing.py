@@ -64,8 +64,13 @@ def test_ardupilot_rtl_climbs_keeps_its_heading_loiters_5_s_over_home_then_desce
     assert s.long(M.MAV_CMD_DO_SET_MODE, 1, RTL) == M.MAV_RESULT_ACCEPTED
     assert s.run(20, lambda: s.v.relative_alt >= 11.6)
     assert math.hypot(s.v.kin.n - 30, s.v.kin.e - 20) < 0.5  # straight up first
-    headings = []
-    assert s.run(40, lambda: headings.append(s.v.heading_deg()) or math.hypot(s.v.kin.n, s.v.kin.e) < 0.3)
+    headings: list[float] = []
+
+    def home_again() -> bool:
+        headings.append(s.v.heading_deg())
+        return math.hypot(s.v.kin.n, s.v.kin.e) < 0.3
+
+    assert s.run(40, home_again)
     assert max(abs((h - heading + 180) % 360 - 180) for h in headings) < 2.0
     arrived = s.now
     assert s.run(20, lambda: s.v.relative_alt < 11.7)

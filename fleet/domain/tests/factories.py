@@ -4,7 +4,7 @@ shared schemas, so a test never feeds the updater something a real bridge would 
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import Any, Protocol
 
 from agent.protocol import validate, validate_command
 from agent.protocol.schemas import COMMAND_MODES
@@ -29,12 +29,19 @@ class Clock:
         return self.now
 
 
+class Stamps(Protocol):
+    """What the factories stamp messages with: this module's :class:`Clock`, or the wall clock."""
+
+    @property
+    def now(self) -> int: ...
+
+
 def make_updater(**settings: Any) -> tuple[StatusUpdater, Clock]:
     clock = Clock()
     return StatusUpdater(FleetSettings(**settings), now_ms=clock), clock
 
 
-def telemetry(clock: Clock, drone_id: str = "drone01", **overrides: Any) -> dict[str, Any]:
+def telemetry(clock: Stamps, drone_id: str = "drone01", **overrides: Any) -> dict[str, Any]:
     """Telemetry, landed and healthy, stamped with the clock's time."""
     msg: dict[str, Any] = {**copy.deepcopy(TELEMETRY), "droneId": drone_id, "timestamp": clock.now}
     battery = overrides.pop("battery", None)
@@ -44,7 +51,7 @@ def telemetry(clock: Clock, drone_id: str = "drone01", **overrides: Any) -> dict
     return validate("telemetry", msg)
 
 
-def flying(clock: Clock, drone_id: str = "drone01", **overrides: Any) -> dict[str, Any]:
+def flying(clock: Stamps, drone_id: str = "drone01", **overrides: Any) -> dict[str, Any]:
     """Telemetry of a drone hovering, armed, in air."""
     return telemetry(
         clock, drone_id, **{"armed": True, "landed_state": "in_air", "flight_mode": "hold", **overrides}
@@ -52,22 +59,22 @@ def flying(clock: Clock, drone_id: str = "drone01", **overrides: Any) -> dict[st
 
 
 def command_status(
-    clock: Clock, command: str, state: str, drone_id: str = "drone01", **extra: Any
+    clock: Stamps, command: str, state: str, drone_id: str = "drone01", **extra: Any
 ) -> dict[str, Any]:
     msg = {"droneId": drone_id, "timestamp": clock.now, "command": command, "state": state, **extra}
     return validate("status", msg)
 
 
-def system_status(clock: Clock, state: str, drone_id: str = "drone01", **extra: Any) -> dict[str, Any]:
+def system_status(clock: Stamps, state: str, drone_id: str = "drone01", **extra: Any) -> dict[str, Any]:
     msg = {"droneId": drone_id, "timestamp": clock.now, "component": "system", "state": state, **extra}
     return validate("status", msg)
 
 
-def sensor(clock: Clock, kind: str = "temperature", value: Any = 51.98, drone_id: str = "drone01") -> dict:
+def sensor(clock: Stamps, kind: str = "temperature", value: Any = 51.98, drone_id: str = "drone01") -> dict:
     return validate("sensor", {"droneId": drone_id, "timestamp": clock.now, "type": kind, "value": value})
 
 
-def command(clock: Clock, cmd: str, drone_id: str = "drone01", **params: Any) -> dict[str, Any]:
+def command(clock: Stamps, cmd: str, drone_id: str = "drone01", **params: Any) -> dict[str, Any]:
     msg = {"droneId": drone_id, "timestamp": clock.now, "mode": COMMAND_MODES[cmd], "cmd": cmd, **params}
     return validate_command(msg)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fleet.domain.drone import DroneState
 from fleet.domain.events import CommandSent, CommandSource, CommandUpdate, SourceKind
 from fleet.domain.tests.factories import (
@@ -15,7 +17,7 @@ from fleet.domain.tests.factories import (
     telemetry,
 )
 
-GOTO_1 = {"lat": 40.633579, "lon": -8.660825, "alt": 10.56}
+GOTO_1: dict[str, Any] = {"lat": 40.633579, "lon": -8.660825, "alt": 10.56}
 
 
 def test_the_first_validation_flight_logs_every_step() -> None:

@@ -149,7 +149,8 @@ def test_a_new_drone_beyond_the_limit_is_rejected_and_the_known_ones_carry_on() 
         assert isinstance(caught.value, MessageRejected) and caught.value.code == "fleet_full"
     assert sorted(updater.drones) == ["drone01", "drone02"]  # nothing of drone03 kept
     events = updater.apply_telemetry(telemetry(clock, "drone02", armed=True))
-    assert updater.drones["drone02"].telemetry["armed"] is True and "Registered" not in kinds(events)
+    assert (updater.drones["drone02"].telemetry or {}).get("armed") is True
+    assert "Registered" not in kinds(events)
 
 
 def test_statuses_and_sensor_readings_are_checked_for_clock_skew_too() -> None:
@@ -196,7 +197,7 @@ def test_every_drone_is_tracked_on_its_own() -> None:
     clock.advance(600)
     updater.apply_telemetry(telemetry(clock, "drone02"))
     events = updater.tick(clock.advance(600))
-    assert {e.drone_id for e in events} == {"drone01"}
+    assert {getattr(e, "drone_id", None) for e in events} == {"drone01"}
     assert updater.drones["drone02"].state is DroneState.READY
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
 from fleet.domain.errors import DroneNotAssignable, DroneNotInMission, DroneTimedOut
@@ -12,6 +14,7 @@ from fleet.domain.events import (
     MissionEndRequested,
 )
 from fleet.domain.tests.factories import (
+    Clock,
     command_status,
     flying,
     kinds,
@@ -23,7 +26,7 @@ from fleet.domain.tests.factories import (
 from fleet.domain.updater import StatusUpdater
 
 
-def on_mission(**settings: object) -> tuple[StatusUpdater, object]:
+def on_mission(**settings: Any) -> tuple[StatusUpdater, Clock]:
     updater, clock = make_updater(**settings)
     updater.apply_telemetry(flying(clock))
     updater.assign_mission("drone01", "m1")
@@ -81,7 +84,7 @@ def test_entering_manual_mode_on_a_mission_asks_to_end_it() -> None:
 
 def test_a_timeout_on_a_mission_asks_to_end_it() -> None:
     updater, clock = on_mission(drone_timeout_ms=1000)
-    events = updater.tick(clock.advance(1001))  # type: ignore[attr-defined]
+    events = updater.tick(clock.advance(1001))
     requests = end_requests(events)
     assert [(r.cause, r.detail) for r in requests] == [(MissionEndCause.TIMEOUT, "no message for 1.0s")]
     assert kinds(events).index("StateChanged") < kinds(events).index("MissionEndRequested")

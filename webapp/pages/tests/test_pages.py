@@ -9,6 +9,7 @@ from typing import Any
 
 import pytest
 from django.contrib.auth import get_user_model
+from django.http import FileResponse
 from django.test import Client
 
 from accounts.roles import Role, grant_role
@@ -147,6 +148,7 @@ def test_local_tiles_are_served_to_logged_in_users(client: Client, tmp_path: Pat
     response = client.get("/tiles/17/62341/49012.png")
     assert response.status_code == 200
     assert response["Content-Type"] == "image/png"
+    assert isinstance(response, FileResponse)
     assert b"".join(response.streaming_content).endswith(b"fake")
     assert client.get("/tiles/17/62341/49013.png").status_code == 404
     assert client.get("/tiles/17/62341/49012.exe").status_code == 404
