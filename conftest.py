@@ -3,7 +3,9 @@
 
 Each run claims its own ROS 2 domain and keeps discovery on this host, exported into os.environ
 before any test starts so that rclpy in this process and every subprocess (simulator, agents,
-sensors) inherit it: two concurrent runs on one machine never hear each other.
+sensors) inherit it: two concurrent runs on one machine never hear each other. Under pytest-xdist
+every worker is a run of its own here: its own domain, its own private Redis (``redis_url``),
+its own Django test database (pytest-django adds the worker's name).
 """
 
 from __future__ import annotations
@@ -48,11 +50,15 @@ def free_port_fixture() -> Callable[..., int]:
 @pytest.fixture(scope="session")
 def redis_url() -> Iterator[str]:
     """URL of a real Redis for this run: ``REDIS_URL`` when set, otherwise a private server
-    (exported as ``REDIS_URL`` so that subprocesses use the same one)."""
+    (exported as ``REDIS_URL`` so that subprocesses use the same one).
+
+    A pytest-xdist worker always starts a private server of its own: the test modules take fixed
+    database numbers (the bridge's 7, the websocket's 5 ...) and flush them, so two workers on one
+    server would empty each other's databases."""
     from webapp.redis_server import ensure_redis
 
     previous = os.environ.get("REDIS_URL")
-    url = ensure_redis()
+    url = ensure_redis({} if os.environ.get("PYTEST_XDIST_WORKER") else None)
     os.environ["REDIS_URL"] = url
     yield url
     if previous is None:
