@@ -6,7 +6,7 @@ subscriber in this process counts the telemetry it really receives. Prints figur
 
     .venv/bin/python bench/bench_agent.py [--autopilot px4|ardupilot] [--seconds 30]
 
-Targets (issue 2): agent <= 5 % of one core and <= 100 MB RSS at 5 Hz telemetry.
+Targets: agent <= 5 % of one core and <= 100 MB RSS at 5 Hz telemetry.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Websocket routes of the project: the live fleet stream (fleet.live, issue 3)."""
+"""Websocket routes of the project: the live fleet stream (fleet.live, docs/api.md)."""
 
 from __future__ import annotations
 

@@ -26,7 +26,7 @@ class BridgeConfig:
     fleet: FleetSettings
     redis_url: str
     #: Dotted path of ``hook(event: MissionEndRequested) -> None``, called for every request to end
-    #: a mission (the mission side of a later issue plugs in here); runs on its own thread.
+    #: a mission (where the mission side plugs in); runs on its own thread.
     mission_end_hook: str = DEFAULT_MISSION_END_HOOK
     #: Minimum ms between two history rows of one drone (0 keeps every message). At 1,000 drones
     #: at 5 Hz every message would be 430 million rows a day; one a second is enough to replay.

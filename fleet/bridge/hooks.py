@@ -1,7 +1,7 @@
 """The mission side's hook: what the bridge calls when the status updater asks a mission to end.
 
-The mission framework (a later issue) names its own function with ``FLEETDECK_MISSION_END_HOOK``;
-until then the default only logs. Every request is also published on ``fd:events``.
+The mission framework names its own function with ``FLEETDECK_MISSION_END_HOOK``; the default
+only logs. Every request is also published on ``fd:events``.
 """
 
 from __future__ import annotations
