@@ -155,7 +155,8 @@ class GroundProbe(RosProbe):
         for topic in (STATUS, TELEMETRY, SENSORS):
             self.subscribe(topic)
         for topic in (COMMANDS, HEARTBEAT):
-            self.wait_for_subscribers(topic)
+            # The agent subscribes once its node is up: seconds of imports on a loaded machine.
+            self.wait_for_subscribers(topic, timeout_s=60.0)
 
     @property
     def statuses(self) -> list[Message]:

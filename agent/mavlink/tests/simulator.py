@@ -10,7 +10,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import yaml
 
@@ -26,6 +26,9 @@ READY_AFTER_S = 3.0
 
 #: PX4's offboard-loss failsafe (seconds of missed setpoints, sim time) at its default, 1 s.
 PX4_OFFBOARD_LOSS_S = 1.0
+#: Both firmwares disarm a vehicle left armed on the ground this long (PX4 COM_DISARM_PRFLT,
+#: ArduPilot DISARM_DELAY), seconds.
+AUTO_DISARM_S = 10
 
 T = TypeVar("T")
 
@@ -38,11 +41,18 @@ def start_simulator(
     The drivers stream setpoints by the wall clock (20 Hz), the simulated PX4 counts their loss in
     sim time: at 10x its 1 s ``COM_OF_LOSS_T`` (which both refuses and ends offboard control)
     would be 100 ms of wall time, two setpoints, and a busy test machine pausing the test process
-    that long makes the vehicle fail over to Hold. Scaled by the speed-up, the
-    failsafe tolerates the same wall-clock gap as the real autopilot does."""
-    entry = {"autopilot": autopilot, "ready_after_s": ready_after_s}
+    that long makes the vehicle fail over to Hold. The same holds for the automatic disarm of a
+    vehicle armed on the ground: 10 s of sim time is 1 s of wall time between the arm's ACK and the
+    takeoff, which a loaded machine exceeds (the takeoff then fails: disarmed). Scaled by the
+    speed-up, these failsafes tolerate the same wall-clock gaps as the real autopilots do."""
+    entry: dict[str, Any] = {"autopilot": autopilot, "ready_after_s": ready_after_s}
     if autopilot == "px4":
-        entry["params"] = {"COM_OF_LOSS_T": PX4_OFFBOARD_LOSS_S * speedup}
+        entry["params"] = {
+            "COM_OF_LOSS_T": PX4_OFFBOARD_LOSS_S * speedup,
+            "COM_DISARM_PRFLT": AUTO_DISARM_S * speedup,
+        }
+    else:
+        entry["params"] = {"DISARM_DELAY": min(127, round(AUTO_DISARM_S * speedup))}  # an INT8
     with tempfile.NamedTemporaryFile("w", suffix=".yaml", prefix="sim-", delete=False) as config:
         yaml.safe_dump([{"simulator": entry}], config)
     try:
