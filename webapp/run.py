@@ -167,12 +167,24 @@ def ground_children(host: str, port: int) -> list[Child]:
         Child(
             "web", [python, "-m", "daphne", "-b", host, "-p", str(port), "webapp.asgi:application"], STAGE_WEB
         ),
-        Child("bridge", [python, "manage.py", "fleet_bridge"], STAGE_BRIDGE),
-        Child(
-            "worker",
-            [python, "-m", "celery", "-A", "webapp", "worker", "--concurrency", "2", "--loglevel", "INFO"],
-            STAGE_WORKER,
-        ),
+        Child("bridge", [python, "manage.py", "fleet_bridge"], STAGE_BRIDGE, hold_signals=True),
+        Child("worker", worker_argv(python), STAGE_WORKER),
+    ]
+
+
+#: Missions one worker process runs at once (threads: a mission mostly waits on its drones).
+DEFAULT_MISSION_SLOTS = 64
+
+
+def worker_argv(python: str) -> list[str]:
+    """The Celery worker: missions on threads, both queues, and beat (the one beat of this
+    deployment: a second worker on another host runs without ``-B``, docs/missions.md)."""
+    from fleet.domain.env import env_int
+
+    slots = str(env_int("FLEETDECK_MISSION_SLOTS", DEFAULT_MISSION_SLOTS, minimum=1))
+    return [
+        *[python, "-m", "celery", "-A", "webapp", "worker", "-B", "--pool", "threads"],
+        *["--concurrency", slots, "-Q", "missions,housekeeping", "--loglevel", "INFO"],
     ]
 
 
@@ -253,12 +265,24 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def parse_fleet_args(argv: list[str]) -> argparse.Namespace:
-    """The launcher's options, as ``python -m agent.launch`` takes them."""
+    """The launcher's options, as ``python -m agent.launch`` takes them; the fleet's keys go to
+    the bridge's keystore unless ``--keystore`` says otherwise, so the ground knows its drones."""
     parser = argparse.ArgumentParser(prog="./fleetdeck run", description="the simulated fleet")
     add_fleet_arguments(parser)
     args = parser.parse_args(argv)
     check_fleet_arguments(parser, args)
+    if args.keystore is None:
+        args.keystore = ground_keystore()
     return args
+
+
+def ground_keystore() -> Path:
+    """The bridge's keystore (``FLEETDECK_KEYSTORE``, by default ``keys`` in ``FLEETDECK_VAR_DIR``
+    as webapp/settings.py resolves them), exported so that the bridge reads this very one."""
+    var_dir = Path(os.environ.get("FLEETDECK_VAR_DIR") or ROOT / "var")
+    keystore = Path(os.environ.get("FLEETDECK_KEYSTORE") or var_dir / "keys").resolve()
+    os.environ["FLEETDECK_KEYSTORE"] = str(keystore)
+    return keystore
 
 
 def serve(args: argparse.Namespace, fleet: PreparedFleet | None, text: str, stop: StopRequest) -> int:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 from django.conf import settings as django_settings
 from django.core.exceptions import ImproperlyConfigured
@@ -18,15 +19,20 @@ from fleet import retention
 from fleet.domain.env import SettingsError, env_int, env_str
 from fleet.domain.settings import FleetSettings
 
-DEFAULT_MISSION_END_HOOK = "fleet.bridge.hooks.log_mission_end"
+#: No hook: every request to end a mission goes to the mission's end stream in any case.
+DEFAULT_MISSION_END_HOOK = ""
 
 
 @dataclass(frozen=True)
 class BridgeConfig:
     fleet: FleetSettings
     redis_url: str
+    #: The keystore directory (agent/protocol/keystore.py): the ground's signing key, created at
+    #: the first start, and one key file per known drone.
+    keystore: Path
     #: Dotted path of ``hook(event: MissionEndRequested) -> None``, called for every request to end
-    #: a mission (where the mission side plugs in); runs on its own thread.
+    #: a mission besides writing it to the mission's end stream (``keys.mission_end``), on a
+    #: thread of its own; empty for none.
     mission_end_hook: str = DEFAULT_MISSION_END_HOOK
     #: Minimum ms between two history rows of one drone (0 keeps every message). At 1,000 drones
     #: at 5 Hz every message would be 430 million rows a day; one a second is enough to replay.
@@ -52,6 +58,7 @@ class BridgeConfig:
         env = dict(os.environ if environ is None else environ)
         for name in (
             "FLEETDECK_MISSION_END_HOOK",
+            "FLEETDECK_KEYSTORE",
             "FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS",
             "FLEETDECK_BRIDGE_DB_FLUSH_MS",
             "FLEETDECK_BRIDGE_TELEMETRY_DEPTH",
@@ -72,6 +79,7 @@ class BridgeConfig:
         return cls(
             fleet=FleetSettings.from_environ(env),
             redis_url=django_settings.REDIS_URL,
+            keystore=Path(env_str("FLEETDECK_KEYSTORE", str(Path(django_settings.VAR_DIR) / "keys"), env)),
             mission_end_hook=env_str("FLEETDECK_MISSION_END_HOOK", DEFAULT_MISSION_END_HOOK, env),
             history_interval_ms=env_int("FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS", 1000, env, minimum=0),
             db_flush_ms=env_int("FLEETDECK_BRIDGE_DB_FLUSH_MS", 1000, env, minimum=10),

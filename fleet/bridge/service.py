@@ -10,8 +10,10 @@ from typing import Any
 
 import redis
 
+from agent.protocol.keystore import KeyFileError, Keystore
 from agent.ros_spin import STOP_SIGNALS, init_ros, shut_down, spin_until_stopped
 from fleet.bridge import keys
+from fleet.bridge.auth import BridgeAuth
 from fleet.bridge.config import BridgeConfig
 from fleet.bridge.counters import Counters
 from fleet.bridge.db_writer import DbWriter
@@ -88,13 +90,17 @@ class Bridge:
             records = load_records(writer_conn)
         except redis.RedisError as exc:
             raise BridgeStartError(f"cannot reach Redis at {cfg.redis_url}: {exc}") from None
-        hook = load_hook(cfg.mission_end_hook)
+        hook = load_hook(cfg.mission_end_hook) if cfg.mission_end_hook else None
+        try:
+            auth = BridgeAuth(Keystore(cfg.keystore), fleet.max_clock_skew_ms)
+        except KeyFileError as exc:
+            raise BridgeStartError(f"cannot use the keystore {cfg.keystore}: {exc}") from None
         before = set(threading.enumerate())
         self._watch.install()
 
         self.redis_writer = RedisWriter(writer_conn, self.counters, on_state_lost=self._redis_lost_state)
         self.db_writer = DbWriter(self.counters, cfg.db_flush_ms, cfg.retention_days, cfg.purge_period_s)
-        self.hooks = HookRunner(hook)
+        self.hooks = HookRunner(hook) if hook is not None else None
         self.updater = StatusUpdater(fleet)
         self.ingest = Ingest(
             self.updater,
@@ -102,13 +108,15 @@ class Bridge:
             self.db_writer,
             self.hooks,
             self.counters,
+            auth=auth,
             publish_command=self._publish_command,
             history_interval_ms=cfg.history_interval_ms,
             max_backlog=cfg.max_backlog,
         )
         self.ingest.restore(records)
         for part in (self.redis_writer, self.db_writer, self.hooks, self.ingest):
-            part.start()
+            if part is not None:
+                part.start()
 
         self._context = rclpy.Context()
         init_ros(self._context)
@@ -116,6 +124,7 @@ class Bridge:
             fleet,
             self.ingest,
             self.counters,
+            auth.heartbeat_signers,
             telemetry_depth=cfg.telemetry_depth,
             status_depth=cfg.status_depth,
             context=self._context,
@@ -142,10 +151,11 @@ class Bridge:
         self._watch.watch(set(threading.enumerate()) - before)
         self._started = True
         log.info(
-            "Bridge %r running: %d drone(s) restored; telemetry on %s, statuses on %s, sensors on %s, "
-            "commands on %s, heartbeat on %s every %d ms",
+            "Bridge %r running: %d drone(s) restored, keys in %s; telemetry on %s, statuses on %s, "
+            "sensors on %s, commands on %s, heartbeat on %s every %d ms",
             fleet.node_name,
             len(records),
+            cfg.keystore,
             fleet.telem_topic,
             fleet.status_topic,
             fleet.sensors_topic,
@@ -195,7 +205,8 @@ class Bridge:
         self._spin_thread.join(5)
         shut_down(self._executor, self.node, self._context)
         self.ingest.stop()
-        self.hooks.stop()
+        if self.hooks is not None:
+            self.hooks.stop()
         self.monitor.flush_counters()
         self.redis_writer.stop()
         self.db_writer.stop()
@@ -214,6 +225,9 @@ class Bridge:
         its threads died (the process must then exit non-zero, for its supervisor to restart it)."""
         for sig in STOP_SIGNALS:
             signal.signal(sig, self.request_stop)
+        # A supervisor may start the bridge with these signals held until it handles them
+        # (agent.launch.supervisor): one that came during Django's start is handled from here.
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
         try:
             self.start()
             calm_gc()  # after start: Django, rclpy and the restored fleet are loaded by now

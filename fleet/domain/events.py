@@ -49,8 +49,10 @@ GROUND_SOURCE = CommandSource(SourceKind.GROUND, "status updater")
 
 
 class MissionEndCause(StrEnum):
-    """Why the updater asks for a mission to end; each is the mission cause of the same
-    name (``missions.engine.causes``); docs/reference.md says when each is raised."""
+    """Why the ground asks for a mission to end; the values are mission causes of the same names
+    (``missions/engine/causes.py``), and docs/reference.md says when each is raised. ``sensor`` is
+    a :class:`SensorLost` of a mission's drone: the mission side ends the mission only if it relies
+    on that drone's sensors."""
 
     DRONE_ERROR = "drone_error"
     MANUAL = "manual"
@@ -58,6 +60,7 @@ class MissionEndCause(StrEnum):
     CMD_EXEC = "cmd_exec"
     RETURN = "return"
     LINK_LOSS = "link_loss"
+    SENSOR = "sensor"
 
 
 @dataclass(frozen=True, slots=True)

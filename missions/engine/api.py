@@ -1,9 +1,10 @@
 """The interface between one mission run (this engine) and the application around it.
 
 The application (the Django app and its Celery task) builds a :class:`MissionSpec`, a
-:class:`Recorder` (database + websocket) and a :class:`MissionControl` (fed from the API and from the
-fleet bridge's mission-end events), and calls :func:`run_mission`, which blocks until the mission is
-over and returns its :class:`Outcome`. :func:`validate_source` checks a mission at upload.
+:class:`Recorder` (database + websocket) and a :class:`MissionControl` (fed from the API and, by
+``missions.engine.fleet_end.follow_end_requests``, from the fleet's requests to end the mission),
+and calls :func:`run_mission`, which blocks until the mission is over and returns its
+:class:`Outcome`. :func:`validate_source` checks a mission at upload.
 
 Framework-free: nothing here imports Django, and the engine reaches drones only through
 :class:`fleet.client.FleetClient`.
@@ -178,13 +179,16 @@ class ControlEvent:
     drone_id: str | None = None
     cause: Cause | None = None
     detail: str | None = None
+    #: The sensor type an ``end`` with cause ``sensor`` is about, when the fleet named it.
+    sensor: str | None = None
 
 
 class MissionControl:
     """The application's handle on a running mission; thread-safe.
 
     The application calls :meth:`cancel`, :meth:`pause`, :meth:`resume` (from the API) and
-    :meth:`end_requested` (from the bridge's mission-end hook), before or during the run; the engine
+    :meth:`end_requested` (the fleet's requests: ``missions.engine.fleet_end.follow_end_requests``
+    feeds them from the mission's end stream), before or during the run; the engine
     takes them in order with :meth:`next_event`. The engine calls :meth:`heartbeat` about every
     second while it runs: pass ``on_heartbeat`` (or override it) to refresh a liveness key."""
 
@@ -205,10 +209,13 @@ class MissionControl:
     def resume(self) -> None:
         self._push(ControlEvent("resume"))
 
-    def end_requested(self, drone_id: str, cause: Cause | str, detail: str) -> None:
+    def end_requested(
+        self, drone_id: str, cause: Cause | str, detail: str, sensor: str | None = None
+    ) -> None:
         """The fleet asks the mission to end because of ``drone_id`` (error state, manual mode,
-        automatic return, timeout, sensor lost, command failure, link loss)."""
-        self._push(ControlEvent("end", drone_id=drone_id, cause=Cause(cause), detail=detail))
+        automatic return, timeout, sensor lost, command failure, link loss). For a lost sensor,
+        ``sensor`` names its type: the mission ends only if it asked for the drone by that sensor."""
+        self._push(ControlEvent("end", drone_id=drone_id, cause=Cause(cause), detail=detail, sensor=sensor))
 
     def heartbeat(self) -> None:
         if self._on_heartbeat is not None:

@@ -9,7 +9,9 @@ The drones stand apart on an east-west line (``SPACING_M``), so "the closest dro
 from __future__ import annotations
 
 import contextlib
+import json
 import signal
+import sqlite3
 import sys
 import time
 from pathlib import Path
@@ -23,11 +25,11 @@ from fleet.client import BridgeTimeout, FleetClient
 from fleet.domain.errors import CommandNotAdmitted
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
-from fleet.tests.hooks import CALLS_KEY
 from fleet.tests.support import BridgeProcess, migrate, unique_topics
 from missions.dsl.geo import Coordinates
 from tests.ros_probe import wait_until
 from tests.support.fleet import Agent, ManagedProcess, Simulator
+from tests.support.keys import agent_key_config
 
 SPEEDUP = 4.0
 SPACING_M = 40.0
@@ -38,6 +40,7 @@ BRIDGE_ENV = {
     "FLEETDECK_HEARTBEAT_PERIOD_MS": "200",
     "FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS": "0",
     "FLEETDECK_SENSOR_TIMEOUT_TEMPERATURE_MS": "1500",
+    "FLEETDECK_MISSION_END_HOOK": "",  # the bridge's default: missions read their end streams
 }
 OPERATOR = CommandSource(SourceKind.USER, "test operator")
 
@@ -55,6 +58,7 @@ class FlyingFleet:
         self.topics = unique_topics()
         database = tmp / "ground.sqlite3"
         migrate(f"sqlite:///{database}")
+        self.database = database
         self.tmp = tmp
         self.sims: list[Simulator] = []
         self.agents: list[Agent] = []
@@ -92,9 +96,17 @@ class FlyingFleet:
     def sim(self, drone_id: str) -> Simulator:
         return self.sims[self.ids.index(drone_id)]
 
-    def attach_temperature(self, drone_id: str) -> None:
+    def attach_temperature(
+        self,
+        drone_id: str,
+        *,
+        environment_c: float = 21.5,
+        heat_sources: list[dict[str, Any]] | None = None,
+        rate_ms: int = 200,
+    ) -> None:
         """The temperature sensor node (``python -m agent.sensors.temperature``) on ``drone_id``,
-        until :meth:`detach_temperature`; returns once the ground lists the sensor."""
+        reading ``environment_c`` away from the ``heat_sources`` (as its configuration file has
+        them, docs/agent.md), until :meth:`detach_temperature`; returns once the ground lists it."""
         config = self.tmp / f"temperature-{drone_id}.yml"
         config.write_text(
             yaml.safe_dump(
@@ -102,8 +114,10 @@ class FlyingFleet:
                     "droneId": drone_id,
                     "telemTopic": self.topics["telem"],
                     "sensorTopic": self.topics["sensors"],
-                    "rate": 200,
-                    "environmentTemp": 21.5,
+                    "rate": rate_ms,
+                    "environmentTemp": environment_c,
+                    "heatSources": heat_sources or [],
+                    "keyFile": agent_key_config(drone_id)["keyFile"],  # it signs with its drone's key
                 }
             )
         )
@@ -127,6 +141,23 @@ class FlyingFleet:
     def start_agent(self, drone_id: str) -> None:
         index = self.ids.index(drone_id)
         self.agents[index] = Agent(drone_id, self._agent_config(self.sims[index]), self.tmp)
+
+    def recorded(self, mission_id: str) -> list[tuple[str, dict[str, Any]]]:
+        """Every telemetry message the ground recorded for ``mission_id`` (the bridge's history
+        table, one row per message here): (drone id, message), in the order they were sent."""
+        rows = self._history("WHERE mission_id = ? ORDER BY timestamp, id", mission_id)
+        return [(drone_id, json.loads(data)) for drone_id, data in rows]
+
+    def recorded_after(self, drone_id: str, at_ms: int) -> bool:
+        """Whether the ground has recorded a message ``drone_id`` sent after ``at_ms`` (the history
+        is written in order: everything before it is recorded too)."""
+        rows = self._history("WHERE drone_id = ? ORDER BY timestamp DESC, id DESC LIMIT 1", drone_id)
+        return bool(rows) and json.loads(rows[0][1])["timestamp"] > at_ms
+
+    def _history(self, where: str, value: str) -> list[tuple[str, str]]:
+        with contextlib.closing(sqlite3.connect(self.database, timeout=10)) as db:
+            query = f"SELECT drone_id, data FROM fleet_telemetrysample {where}"
+            return db.execute(query, (value,)).fetchall()
 
     def position(self, drone_id: str) -> tuple[float, float]:
         position = self.client.drone(drone_id).telemetry["position"]
@@ -161,7 +192,6 @@ class FlyingFleet:
             for check in ("accel", "gps"):
                 sim.fault(0, fault="health_fail", check=check, clear=True)
             sim.fault(0, fault="battery_drop", fraction=1.0)
-        self.redis.delete(CALLS_KEY)
         wait_until(lambda: all([self._settle(d) for d in self.ids]), 150, f"{self.ids} ready on the ground")
 
     def _settle(self, drone_id: str) -> bool:
