@@ -14,7 +14,7 @@ from collections import Counter
 from pathlib import Path
 
 from agent.protocol.keystore import GROUND, KeyFileError, read_keys_of
-from agent.protocol.signing import Ed25519VerifyKey, HmacKey, Refused, Signer, Verifier
+from agent.protocol.signing import Ed25519VerifyKey, HmacKey, Refused, Signer, Verifier, VerifyKey
 from agent.ratelog import RateLimitedLog
 
 log = logging.getLogger("agent.auth")
@@ -44,7 +44,8 @@ class AgentAuth:
         self.counters: Counter[str] = Counter()
         self.signer = Signer(own_keys[0])
         self._own = {k.key_id for k in own_keys}
-        self._verifier = Verifier({k.key_id: k for k in [*own_keys, *ground_keys]}, window_ms)
+        known: list[VerifyKey] = [*own_keys, *ground_keys]
+        self._verifier = Verifier({k.key_id: k for k in known}, window_ms)
         self._log = RateLimitedLog(log)
 
     @classmethod

@@ -15,6 +15,7 @@ from typing import Literal
 
 import redis
 
+from fleet.redis_values import text
 from missions import keys
 from missions.engine.api import MissionControl
 
@@ -32,7 +33,9 @@ def send_request(client: redis.Redis, mission_id: str, kind: Request, reason: st
     key = keys.control(mission_id)
     body = json.dumps({"kind": kind, "reason": reason})
     with client.pipeline() as pipe:
-        pipe.rpush(key, body).expire(key, REQUEST_TTL_S).execute()
+        pipe.rpush(key, body)
+        pipe.expire(key, REQUEST_TTL_S)
+        pipe.execute()
 
 
 def apply_request(control: MissionControl, body: str) -> None:
@@ -75,7 +78,7 @@ class ControlPump:
                 self._stop.wait(1.0)
                 continue
             if item is not None:
-                apply_request(self._control, item[1])
+                apply_request(self._control, text(item[1]))
 
     def stop(self) -> None:
         self._stop.set()

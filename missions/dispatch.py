@@ -5,7 +5,7 @@ handed over, because the task claims it first (:func:`missions.runner.claim`).""
 from __future__ import annotations
 
 import logging
-from datetime import timedelta
+from datetime import datetime, timedelta
 
 from django.conf import settings
 from django.db import transaction
@@ -30,7 +30,7 @@ def _send(mission_id: str) -> None:
     run_mission_task.apply_async((mission_id,), queue=MISSIONS_QUEUE)
 
 
-def due(now: timezone.datetime | None = None) -> list[str]:
+def due(now: datetime | None = None) -> list[str]:
     """Hand over every pending mission whose start time has come and that was never handed over
     (scheduled) or was handed over ``FLEETDECK_MISSION_REQUEUE_S`` ago and is still unclaimed."""
     now = now or timezone.now()

@@ -100,7 +100,7 @@ def _run(mission: Mission, fleet: FleetClient) -> Outcome:
             mission_id=mission.id,
             name=mission.name,
             source=mission.source,
-            on_end=mission.on_end,  # type: ignore[arg-type] -- checked at upload and by the spec
+            on_end=mission.on_end,  # type: ignore[arg-type]  # checked at upload and by the spec
             author=mission.author_name,
             limits=Limits.from_environ(os.environ),
         )

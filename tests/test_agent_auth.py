@@ -9,6 +9,7 @@ import re
 import secrets
 import signal
 import time
+from typing import Any
 
 from agent.protocol.keystore import new_ed25519_key
 from agent.protocol.signing import HmacKey, Signer
@@ -62,7 +63,7 @@ def test_an_unsigned_or_forged_arm_is_refused_and_a_replayed_one_too(tmp_path):
 
 
 def test_fake_heartbeats_and_garbage_do_not_hold_off_the_link_loss_action(tmp_path):
-    settings = {"linkLossTimeoutS": 2, "linkLossAction": "land"}
+    settings: dict[str, Any] = {"linkLossTimeoutS": 2, "linkLossAction": "land"}
     with flying_stack(tmp_path, "px4", drone_id=DRONE, **settings) as (sim, agent, probe):
         probe.heartbeat()
         arm = probe.send(DRONE, "arm")

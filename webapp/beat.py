@@ -12,5 +12,6 @@ from webapp.private_files import private_dir
 
 class PrivateScheduler(PersistentScheduler):
     def setup_schedule(self) -> None:
-        private_dir(Path(self.schedule_filename).parent)
+        # Set by PersistentScheduler.__init__; celery-types does not declare it.
+        private_dir(Path(self.schedule_filename).parent)  # type: ignore[attr-defined]
         super().setup_schedule()

@@ -222,7 +222,7 @@ class Keystore:
         path.unlink()
 
 
-def _without(keys: list[Key], key_id: str, path: Path) -> list:  # type: ignore[type-arg]
+def _without(keys: list[K], key_id: str, path: Path) -> list[K]:
     kept = [k for k in keys if k.key_id != key_id]
     if len(kept) == len(keys):
         raise KeyFileError(f"{path}: no key {key_id!r} (keys: {', '.join(k.key_id for k in keys)})")

@@ -91,15 +91,20 @@ def _unpadded(text: bytes) -> bytes:
 
 
 class SigningKey(Protocol):
-    key_id: str
+    # Read-only members: the keys are frozen dataclasses.
+    @property
+    def key_id(self) -> str: ...
 
     def sign(self, data: bytes) -> bytes: ...
 
 
 class VerifyKey(Protocol):
-    key_id: str
+    @property
+    def key_id(self) -> str: ...
+
     #: Who the key speaks for: a drone id, or "ground".
-    owner: str
+    @property
+    def owner(self) -> str: ...
 
     def verify(self, signature: bytes, data: bytes) -> bool: ...
 

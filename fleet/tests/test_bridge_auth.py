@@ -10,15 +10,17 @@ from collections.abc import Callable
 
 import redis
 
-from agent.protocol.keystore import read_key_file, write_key_file
-from agent.protocol.signing import HmacKey, Signer, Verifier
+from agent.protocol.keystore import read_key_file, read_keys_of, write_key_file
+from agent.protocol.signing import Ed25519VerifyKey, HmacKey, Signer, Verifier
 from fleet.bridge import keys
 from fleet.client import FleetClient
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
+from fleet.redis_values import text
 from fleet.tests import messages
 from fleet.tests.support import BridgeProcess, DroneNode, record, wait_for, wait_record
 from tests.support.keys import drone_signer, run_keystore
+from tests.support.present import present, stored_json
 
 OPERATOR = CommandSource(SourceKind.USER, "operator")
 SPOOF = {
@@ -28,7 +30,7 @@ SPOOF = {
 
 
 def _counters(rdb: redis.Redis) -> dict[str, int]:
-    return {k: int(v) for k, v in rdb.hgetall(keys.COUNTERS).items()}
+    return {text(k): int(v) for k, v in rdb.hgetall(keys.COUNTERS).items()}
 
 
 def _counted(
@@ -78,7 +80,7 @@ def test_unsigned_or_forged_telemetry_and_status_of_a_known_drone_change_nothing
     rec = record(rdb, "auth01")
     assert rec is not None
     assert rec["state"] == "ready", rec  # not error (1 % battery), not manual
-    assert json.loads(rdb.get(keys.telem("auth01")))["position"]["alt"] == 8.2
+    assert stored_json(rdb.get(keys.telem("auth01")))["position"]["alt"] == 8.2
     output = bridge.output()
     assert "auth01 - dropped status message (unsigned)" not in output  # an unsigned message names no one
     assert "dropped status message (bad_signature)" in output
@@ -102,7 +104,7 @@ def test_a_replayed_signed_status_is_dropped(drone_node: DroneNode, rdb: redis.R
     wait_for(_counted(rdb, before, {"dropped.status.replayed": 1}), 10, "the replay counted")
     drone_node.publish("telem", messages.telemetry("auth02", heading=3.0))
     wait_for(lambda: '"heading": 3.0' in (rdb.get(keys.telem("auth02")) or ""), 10, "later telemetry")
-    assert record(rdb, "auth02")["state"] == "ready"
+    assert present(record(rdb, "auth02"))["state"] == "ready"
 
 
 def test_ten_thousand_invented_drones_create_no_fleet_entry_and_real_ones_still_register(
@@ -192,7 +194,7 @@ def test_the_heartbeat_is_signed_by_the_ground_and_verifies_with_its_public_key(
 ) -> None:
     count = len(drone_node.heartbeat_envelopes)
     wait_for(lambda: len(drone_node.heartbeat_envelopes) > count, 10, "a heartbeat")
-    ground = read_key_file(run_keystore().ground_pub, "ground")
+    ground = read_keys_of(run_keystore().ground_pub, "ground", Ed25519VerifyKey)
     opened = Verifier({k.key_id: k for k in ground}, 10_000).open(
         "heartbeat", drone_node.heartbeat_envelopes[-1]
     )

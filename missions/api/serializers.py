@@ -45,7 +45,8 @@ class MissionListQuery(QuerySerializer):
 class LaunchSerializer(serializers.Serializer):
     """The launch body (JSON); for the schema only: the rules are :func:`missions.launch.check_launch`'s."""
 
-    source = serializers.CharField(help_text="The mission's Python source (docs/missions-dsl.md).")
+    # A declared field; DRF's metaclass leaves Field.source alone.
+    source = serializers.CharField(help_text="The mission's Python source (docs/missions-dsl.md).")  # type: ignore[assignment]
     name = serializers.CharField(
         required=False, help_text="Shown in the history (default: mission, or the file's name)."
     )
@@ -62,7 +63,7 @@ class LaunchSerializer(serializers.Serializer):
 class UploadSerializer(LaunchSerializer):
     """A ``multipart/form-data`` launch: the ``.py`` file, and the other fields beside it."""
 
-    source = None  # type: ignore[assignment] -- the file takes its place
+    source = None  # type: ignore[assignment]  # the file takes its place
     file = serializers.FileField(help_text="The mission's .py file, UTF-8.")
 
 
@@ -174,7 +175,8 @@ class MissionDetailSerializer(MissionSerializer):
     ``TRACE_LIMIT`` steps, oldest first (``traceTotal`` counts them all); ``tracks``: per drone, its
     positions from the telemetry history stamped with this mission, ``[ms, lat, lon, alt AMSL]``."""
 
-    source = serializers.CharField()
+    # A declared field; DRF's metaclass leaves Field.source alone.
+    source = serializers.CharField()  # type: ignore[assignment]
     logs = LogLineSerializer(many=True, source="log_lines.all")
     events = serializers.ListField(child=EventField(), source="events.all")
     trace = serializers.SerializerMethodField()
@@ -186,7 +188,7 @@ class MissionDetailSerializer(MissionSerializer):
 
     @extend_schema_field(TraceStepSerializer(many=True))
     def get_trace(self, mission: Mission) -> list[dict[str, Any]]:
-        return TraceStepSerializer(self.context["trace"], many=True).data
+        return list(TraceStepSerializer(self.context["trace"], many=True).data)
 
     @extend_schema_field(OpenApiTypes.INT)
     def get_traceTotal(self, mission: Mission) -> int:

@@ -4,7 +4,8 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 from django.conf import settings
 from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema, extend_schema_view
@@ -12,7 +13,6 @@ from rest_framework import status, viewsets
 from rest_framework.decorators import action
 from rest_framework.pagination import PageNumberPagination
 from rest_framework.parsers import MultiPartParser
-from rest_framework.permissions import BasePermission
 from rest_framework.request import Request
 from rest_framework.response import Response
 
@@ -23,6 +23,9 @@ from missions import actions, history
 from missions.api import serializers as s
 from missions.errors import InvalidMission, InvalidSource
 from missions.launch import FILE_FIELD, Launch, check_launch
+
+if TYPE_CHECKING:
+    from rest_framework.permissions import _SupportsHasPermission
 
 _ERRORS = {
     400: "Malformed request: `errors` names each bad field.",
@@ -94,7 +97,7 @@ class MissionViewSet(viewsets.ViewSet):
     parser_classes = [StrictJSONParser, MultiPartParser]
     lookup_value_regex = r"[A-Za-z0-9_-]{1,32}"
 
-    def get_permissions(self) -> list[BasePermission]:
+    def get_permissions(self) -> Sequence[_SupportsHasPermission]:
         if self.action in ("create", "destroy", "pause", "resume"):
             return [IsOperator()]
         return super().get_permissions()

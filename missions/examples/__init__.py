@@ -26,5 +26,6 @@ def source(name: str, **params: str) -> str:
         line = re.compile(rf"^{re.escape(param)} = .*$", re.MULTILINE)
         if not param.isupper() or len(line.findall(text)) != 1:
             raise ValueError(f"example mission {name!r} has no parameter {param!r}")
-        text = line.sub(lambda _, assignment=f"{param} = {value}": assignment, text)
+        assignment = f"{param} = {value}"
+        text = line.sub(lambda _match: assignment, text)  # noqa: B023 -- called here, in this iteration
     return text

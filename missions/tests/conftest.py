@@ -21,7 +21,7 @@ BROKER_DB = 14
 @pytest.fixture(scope="session")
 def broker_url(redis_url: str) -> str:
     url = redis_url.rsplit("/", 1)[0] + f"/{BROKER_DB}"
-    celery_app.conf.broker_url = url
+    celery_app.conf.update(broker_url=url)
     return url
 
 

@@ -22,6 +22,7 @@ from missions.models import Mission, MissionDrone, MissionEvent, MissionLogLine,
 from missions.reaper import ORPHAN_GRACE_S, reap
 from missions.recorder import MissionRecorder
 from missions.writer import RecordWriter
+from tests.support.present import stored_json
 
 pytestmark = pytest.mark.django_db(transaction=True, serialized_rollback=True)
 
@@ -119,7 +120,7 @@ def test_the_reaper_ends_only_running_missions_whose_heartbeat_is_gone(
     for other, status in ((beating, "running"), (young, "running"), (finished, "finished")):
         other.refresh_from_db()
         assert other.status == status
-    request = json.loads(fleet_redis.lpop(keys.control(dead.id)))
+    request = stored_json(fleet_redis.lpop(keys.control(dead.id)))
     assert request == {"kind": "cancel", "reason": "unexpected"}, "its worker, if alive, is told to stop"
     assert [e["status"] for e in live() if e["kind"] == "status"] == ["failed"]
     assert reap(get_fleet_client()) == [], "once"

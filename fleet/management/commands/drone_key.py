@@ -41,8 +41,8 @@ class Command(BaseCommand):
 
     def _run(self, keystore: Keystore, action: str, name: str | None, key_id: str | None) -> None:
         if action == "ground-rotate":
-            key = keystore.rotate_ground_key()
-            self._say(f"new ground key {key.key_id}; copy {keystore.ground_pub} to every drone")
+            ground_key = keystore.rotate_ground_key()
+            self._say(f"new ground key {ground_key.key_id}; copy {keystore.ground_pub} to every drone")
             return
         if name is None:
             raise CommandError(f"{action}: name the {'key id' if action == 'ground-retire' else 'drone'}")

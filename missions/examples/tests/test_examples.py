@@ -23,6 +23,7 @@ from missions.engine.api import Cause, MissionStatus, Outcome
 from missions.engine.tests.flying import FlyingFleet
 from missions.engine.tests.support import Run, wait_for
 from missions.examples import names, source
+from tests.support.present import present
 
 DRONES = 2
 SUCCESS = (MissionStatus.FINISHED, Cause.SUCCESS)
@@ -224,7 +225,7 @@ CONTOUR_TOLERANCE_M = 4.0
 def test_fire_trace_follows_the_40_degree_contour_around_the_heat_and_closes_its_loop(
     fleet: FlyingFleet,
 ) -> None:
-    here = fleet.client.drone("drone01").telemetry
+    here = present(fleet.client.drone("drone01")).telemetry
     assert here is not None
     # The heat 26 m ahead and 20 m to the right of the drone: the search's first leg (to the
     # right) passes it 26 m away, crossing 37 °C on the way.
