@@ -25,6 +25,7 @@ from fleet.domain.drone import Drone
 from fleet.domain.events import CommandSource
 from fleet.domain.mission_end import EndRequest, MalformedEndRequest
 from fleet.domain.settings import FleetSettings
+from fleet.redis_values import text, texts
 
 log = logging.getLogger("fleet.client")
 
@@ -82,19 +83,19 @@ class FleetClient:
     # -- reading -------------------------------------------------------------------------------
 
     def drone_ids(self) -> list[str]:
-        return sorted(self.redis.smembers(keys.DRONES))
+        return sorted(text(member) for member in self.redis.smembers(keys.DRONES))
 
     def drone(self, drone_id: str) -> DroneView | None:
-        raw, telem = self.redis.mget([keys.record(drone_id), keys.telem(drone_id)])
+        raw, telem = texts(self.redis.mget([keys.record(drone_id), keys.telem(drone_id)]))
         return None if raw is None else self._view(raw, telem)
 
     def drones(self) -> list[DroneView]:
         ids = self.drone_ids()
         if not ids:
             return []
-        values = self.redis.mget([k for d in ids for k in (keys.record(d), keys.telem(d))])
+        values = texts(self.redis.mget([k for d in ids for k in (keys.record(d), keys.telem(d))]))
         views = (
-            self._view(values[i], values[i + 1]) for i in range(0, len(values), 2) if values[i] is not None
+            self._view(raw, values[i + 1]) for i in range(0, len(values), 2) if (raw := values[i]) is not None
         )
         return [v for v in views if v is not None]
 
@@ -120,7 +121,7 @@ class FleetClient:
             return None if message is None else json.loads(message["data"])
 
     def counters(self) -> dict[str, int]:
-        return {k: int(v) for k, v in self.redis.hgetall(keys.COUNTERS).items()}
+        return {text(k): int(v) for k, v in self.redis.hgetall(keys.COUNTERS).items()}
 
     def bridge_alive(self) -> bool:
         return bool(self.redis.exists(keys.ALIVE))
@@ -143,7 +144,7 @@ class FleetClient:
         codec.validate_command(body, body_only=True)
         # The drone and the bridge's heartbeat in one round trip: this is the command's hot path.
         names = [keys.record(drone_id), keys.telem(drone_id)]
-        raw, telem, *alive = self.redis.mget([*names, keys.ALIVE] if require_bridge else names)
+        raw, telem, *alive = texts(self.redis.mget([*names, keys.ALIVE] if require_bridge else names))
         if require_bridge and alive[0] is None:
             raise BridgeNotRunning("no heartbeat of the fleet bridge in Redis")
         view = None if raw is None else self._view(raw, telem)
@@ -231,10 +232,11 @@ class FleetClient:
             # Blocks of at most a second (the socket timeout, as in _pop); never 0 (for ever).
             left_ms = int(min(deadline - time.monotonic(), 1.0) * 1000)
             block = left_ms if left_ms >= 1 else None
-            answer = self.redis.xread({key: after}, count=END_REQUESTS_PER_READ, block=block)
+            # [[stream, [(entry id, fields), ...]]] for the one stream, typed loosely by redis-py.
+            answer: Any = self.redis.xread({key: after}, count=END_REQUESTS_PER_READ, block=block)
             if answer or block is None:
                 break
-        entries = answer[0][1] if answer else []
+        entries: list[tuple[str, dict[str, str]]] = answer[0][1] if answer else []
         requests = []
         for entry_id, fields in entries:
             try:
@@ -268,7 +270,7 @@ class FleetClient:
         if result.get("ok"):
             return
         error = result.get("error") or {}
-        cls = _ERRORS.get(error.get("code"), errors.DroneConflict)
+        cls = _ERRORS.get(str(error.get("code")), errors.DroneConflict)
         data = {k: v for k, v in error.items() if k not in ("code", "detail", "droneId")}
         raise cls(error.get("detail", f"{op} refused"), drone_id=error.get("droneId", drone_id), **data)
 
@@ -280,7 +282,7 @@ class FleetClient:
         while (left := deadline - time.monotonic()) > 0:
             item = self.redis.blpop([key], timeout=max(0.01, min(left, 1.0)))  # 0 would block for ever
             if item is not None:
-                return item[1]
+                return text(item[1])
         return None
 
     @staticmethod

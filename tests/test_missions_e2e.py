@@ -1,4 +1,4 @@
-"""Missions end to end (issue 10 §3-§5): launched through the REST API, run by real Celery
+"""Missions end to end: launched through the REST API, run by real Celery
 workers on the Redis broker, flying simulated drones through the real bridge, followed on the
 ``/ws/missions`` websocket.
 

@@ -14,7 +14,8 @@ from webapp.private_files import private_dir, private_file
 
 class PrivateScheduler(PersistentScheduler):
     def setup_schedule(self) -> None:
-        schedule = Path(self.schedule_filename)
+        # Set by PersistentScheduler.__init__; celery-types does not declare it.
+        schedule = Path(self.schedule_filename)  # type: ignore[attr-defined]
         private_dir(schedule.parent)
         # shelve takes no file mode: the files it creates (and dbm.dumb re-creates on each sync,
         # with the mode computed when it opened them) take the umask's. Only for the open itself.

@@ -9,6 +9,7 @@ from fleet.live.consumers import FleetConsumer
 from missions.consumers import MissionsConsumer
 
 websocket_urlpatterns: list[URLPattern | URLResolver] = [
-    path("ws/fleet", FleetConsumer.as_asgi(), name="ws-fleet"),
-    path("ws/missions", MissionsConsumer.as_asgi(), name="ws-missions"),
+    # Channels routes ASGI applications with Django's path(); django-stubs knows only views.
+    path("ws/fleet", FleetConsumer.as_asgi(), name="ws-fleet"),  # type: ignore[arg-type]
+    path("ws/missions", MissionsConsumer.as_asgi(), name="ws-missions"),  # type: ignore[arg-type]
 ]

@@ -1,4 +1,4 @@
-"""JSON Schemas of the messages exchanged between the drones and the ground (seed §4.1.3-4.1.6).
+"""JSON Schemas of the messages exchanged between the drones and the ground (docs/messages.md).
 
 This module is the single definition of the wire format: the agent validates the commands it
 receives with it and the ground validates API input and bridge traffic with it. Every message is a
@@ -40,9 +40,9 @@ COMMAND_MODES: dict[str, str] = {
     **{c: "custom" for c in CUSTOM_COMMANDS},
 }
 
-#: Command states (seed Table 4.5).
+#: Command states (docs/messages.md, topic ``/status``).
 COMMAND_STATES = ("start", "stop", "cancel", "finish", "queued", "success", "failure")
-#: System states (seed Table 4.6) plus ``link_loss``: the ground fell silent and the agent acted.
+#: System states: what happened without a command; ``link_loss``: the ground fell silent and the agent acted.
 SYSTEM_STATES = (
     "connect",
     "disconnect",
@@ -87,7 +87,7 @@ BASE_PROPERTIES: dict[str, Any] = {
     "droneId": {"type": "string", "pattern": DRONE_ID_PATTERN},
     "timestamp": {"type": "integer", "minimum": 0},
 }
-CMD_ID = {"type": "string", "minLength": 1, "maxLength": 64}
+CMD_ID: dict[str, Any] = {"type": "string", "minLength": 1, "maxLength": 64}
 
 #: Parameters of every command: the only keys allowed besides the common ones, so a misspelt
 #: parameter ("altitude" for "alt") is an error instead of a silent default.
@@ -159,7 +159,7 @@ COMMAND_ENVELOPE_SCHEMA: dict[str, Any] = {
     "required": ["droneId", "timestamp", "mode", "cmd"],
 }
 
-_POSITION = {
+_POSITION: dict[str, Any] = {
     "type": "object",
     "properties": {"lat": LATITUDE, "lon": LONGITUDE, "alt": {"type": "number"}},
     "required": ["lat", "lon", "alt"],

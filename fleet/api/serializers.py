@@ -22,7 +22,7 @@ from fleet.domain import errors as domain_errors
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.drone import DroneState, ErrorCode, WarningCode
 
-#: The sections of a drone document (seed Table 4.9 ``data``).
+#: The sections of a drone document (the ``data`` query parameter).
 DATA_SECTIONS = ("info", "telem", "sensors")
 SENSOR_TYPE_PATTERN = SENSOR_SCHEMA["properties"]["type"]["pattern"]
 #: Choices of the enumerations, named in the schema by SPECTACULAR_SETTINGS["ENUM_NAME_OVERRIDES"].
@@ -51,7 +51,7 @@ class QuerySerializer(serializers.Serializer):
                 }
             )
         values = getattr(self.initial_data, "getlist", lambda name: [self.initial_data[name]])
-        empty = sorted(name for name in self.fields if name in self.initial_data and "" in values(name))
+        empty = sorted(n for n in self.fields.keys() if n in self.initial_data and "" in values(n))  # noqa: SIM118
         if empty:
             raise serializers.ValidationError(
                 {name: ["must not be empty: give a value or leave the parameter out"] for name in empty}
@@ -64,7 +64,7 @@ def _repeatable(child: serializers.Field, help_text: str) -> serializers.ListFie
 
 
 class DroneDataQuery(QuerySerializer):
-    data = _repeatable(
+    data = _repeatable(  # type: ignore[assignment]  # a declared field; DRF's metaclass leaves the property
         serializers.ChoiceField(choices=DATA_SECTIONS),
         "Sections to return (repeatable); all of them when absent.",
     )
@@ -131,7 +131,7 @@ class CurrentCommandSerializer(serializers.Serializer):
 
 
 class DroneInfoSerializer(serializers.Serializer):
-    """What the ground knows about the drone besides its telemetry (seed Example 23 `info`)."""
+    """What the ground knows about the drone besides its telemetry (`info`)."""
 
     droneId = serializers.CharField()
     state = serializers.ChoiceField(choices=DRONE_STATES)
@@ -142,7 +142,7 @@ class DroneInfoSerializer(serializers.Serializer):
     sensors = serializers.ListField(child=serializers.CharField(), help_text="Attached sensor types.")
     assignableToMission = serializers.BooleanField()
     mission = serializers.CharField(allow_null=True, help_text="Id of the mission the drone works for.")
-    errors = serializers.ListField(child=serializers.ChoiceField(choices=DRONE_ERRORS))
+    errors = serializers.ListField(child=serializers.ChoiceField(choices=DRONE_ERRORS))  # type: ignore[assignment]  # a declared field; DRF's metaclass leaves the property
     warns = serializers.ListField(child=serializers.ChoiceField(choices=DRONE_WARNINGS))
     lastMessage = serializers.IntegerField(
         allow_null=True, help_text="Last telemetry or status from the agent (ms, ground clock)."
@@ -156,7 +156,7 @@ class SensorReadingSerializer(serializers.Serializer):
 
 
 class DroneSerializer(serializers.Serializer):
-    """One drone (seed Example 23); the sections not asked for with `data` are left out."""
+    """One drone; the sections not asked for with `data` are left out."""
 
     info = DroneInfoSerializer(source="drone.info", required=False)
     telem = TelemetryField(source="telemetry", allow_null=True, required=False)
@@ -189,7 +189,7 @@ class ErrorSerializer(serializers.Serializer):
 
     code = serializers.CharField(help_text="Stable machine-readable reason, e.g. drone_manual_mode.")
     detail = serializers.CharField(help_text="What was wrong, for a person.")
-    errors = serializers.DictField(
+    errors = serializers.DictField(  # type: ignore[assignment]  # a declared field; DRF's metaclass leaves the property
         child=serializers.ListField(child=serializers.CharField()),
         required=False,
         help_text="400 only: messages by field (dotted path).",
@@ -216,7 +216,7 @@ class ConflictSerializer(serializers.Serializer):
     detail = serializers.CharField(help_text="What was wrong and what is still accepted, for a person.")
     droneId = serializers.CharField()
     missionId = serializers.CharField(required=False, help_text="The mission the drone is assigned to.")
-    errors = serializers.ListField(
+    errors = serializers.ListField(  # type: ignore[assignment]  # a declared field; DRF's metaclass leaves the property
         child=serializers.ChoiceField(choices=DRONE_ERRORS),
         required=False,
         help_text="drone_error_state only: the drone's errors.",

@@ -1,4 +1,4 @@
-"""The drones endpoints (seed Tables 4.9-4.12): authorise, parse, delegate, serialise.
+"""The drones endpoints (docs/api.md): authorise, parse, delegate, serialise.
 
 Reads go to the fleet client (Redis, written by the bridge), commands through
 :func:`fleet.api.commands.submit_command`, the log to the event-log table. Every error is raised
@@ -7,12 +7,14 @@ and turned into a response by :mod:`fleet.api.exceptions`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 from django.http import StreamingHttpResponse
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, OpenApiResponse, extend_schema, extend_schema_view
 from rest_framework import status, viewsets
 from rest_framework.decorators import action
-from rest_framework.permissions import BasePermission
 from rest_framework.request import Request
 from rest_framework.response import Response
 
@@ -28,6 +30,9 @@ from fleet.api.renderers import PlainTextRenderer
 from fleet.api.throttling import CommandRateThrottle
 from fleet.domain.drone import filter_drones
 from fleet.domain.errors import DroneNotFound
+
+if TYPE_CHECKING:
+    from rest_framework.permissions import _SupportsHasPermission
 
 _ERROR_TEXT = {
     400: "Malformed request: `errors` names each bad field or parameter.",
@@ -69,7 +74,7 @@ def _text_errors(*codes: int) -> dict[tuple[int, str], OpenApiResponse]:
 @extend_schema_view(
     list=extend_schema(
         summary="List the drones",
-        description="Every drone the ground station knows that matches the filters (seed Table 4.9).",
+        description="Every drone the ground station knows that matches the filters.",
         parameters=[s.DroneListQuery],
         responses={
             200: OpenApiResponse(s.DroneSerializer(many=True), "The matching drones, by id."),
@@ -78,7 +83,7 @@ def _text_errors(*codes: int) -> dict[tuple[int, str], OpenApiResponse]:
     ),
     retrieve=extend_schema(
         summary="One drone",
-        description="The drone's data (seed Table 4.10).",
+        description="The drone's data.",
         parameters=[_DRONE_ID, s.DroneDataQuery],
         responses={
             200: OpenApiResponse(s.DroneSerializer, "The drone."),
@@ -93,7 +98,7 @@ class DroneViewSet(viewsets.ViewSet):
     lookup_value_regex = DRONE_ID_CHARS
     permission_classes = [IsViewer]
 
-    def get_permissions(self) -> list[BasePermission]:
+    def get_permissions(self) -> Sequence[_SupportsHasPermission]:
         if self.action == "destroy":
             return [IsAdmin()]
         return super().get_permissions()
@@ -116,7 +121,7 @@ class DroneViewSet(viewsets.ViewSet):
 
     @extend_schema(
         summary="Send a command",
-        description="Submit a command to the drone (seed Table 4.11). 200 means the ground sent it, "
+        description="Submit a command to the drone. 200 means the ground sent it, "
         "not that the drone executed it: follow its `cmdId` in the statuses, or pass `wait`. "
         "`return` is accepted in every state, also from a drone on a mission.",
         parameters=[_DRONE_ID, s.CommandQuery],
@@ -164,8 +169,8 @@ class DroneViewSet(viewsets.ViewSet):
 
     @extend_schema(
         summary="Read the event log",
-        description="The drones' event log as plain text, one line per event, oldest first, in the "
-        "seed's format (Table 4.12, Example 24): `2021-01-24 17:04:15,369 INFO drone01 - Registered`.",
+        description="The drones' event log as plain text, one line per event, oldest first: "
+        "`2021-01-24 17:04:15,369 INFO drone01 - Registered`.",
         parameters=[s.LogQuery],
         responses={
             (200, "text/plain"): OpenApiResponse(OpenApiTypes.STR, "The log lines."),

@@ -14,6 +14,8 @@ payload over the size limit is dropped before it is decoded at all.
 
 from __future__ import annotations
 
+from typing import Literal
+
 from agent.protocol import schemas
 from agent.protocol.signing import MAX_HEADER_BYTES
 from fleet.bridge.intake import Dropped
@@ -21,7 +23,7 @@ from fleet.bridge.intake import Dropped
 _HEADER = 4
 #: The envelope line (agent/protocol/signing.py) comes on top of a body of ``MAX_MESSAGE_BYTES``.
 MAX_DATA_BYTES = schemas.MAX_MESSAGE_BYTES + MAX_HEADER_BYTES
-_ORDER = {b"\x00\x01": "little", b"\x00\x00": "big"}
+_ORDER: dict[bytes, Literal["little", "big"]] = {b"\x00\x01": "little", b"\x00\x00": "big"}
 
 
 def data_of(payload: bytes) -> bytes:

@@ -50,8 +50,9 @@ GROUND_SOURCE = CommandSource(SourceKind.GROUND, "status updater")
 
 class MissionEndCause(StrEnum):
     """Why the ground asks for a mission to end; the values are mission causes of the same names
-    (``missions/engine/causes.py``). ``sensor`` is a :class:`SensorLost` of a mission's drone: the
-    mission side ends the mission only if it relies on that drone's sensors."""
+    (``missions/engine/causes.py``), and docs/reference.md says when each is raised. ``sensor`` is
+    a :class:`SensorLost` of a mission's drone: the mission side ends the mission only if it relies
+    on that drone's sensors."""
 
     DRONE_ERROR = "drone_error"
     MANUAL = "manual"
@@ -137,7 +138,7 @@ class MissionChanged:
 
 @dataclass(frozen=True, slots=True)
 class LogLine:
-    """One line of the drone event log (seed Example 24); ``source`` for commands sent."""
+    """One line of the drone event log (docs/reference.md); ``source`` for commands sent."""
 
     drone_id: str
     at_ms: int
@@ -205,7 +206,7 @@ Event = (
 def event_to_dict(event: Event) -> dict[str, Any]:
     """JSON-ready form for Redis and the websocket: ``{"event": "StateChanged", ...fields}``."""
     body: dict[str, Any] = {"event": type(event).__name__}
-    for name in event.__slots__:  # type: ignore[union-attr]
+    for name in event.__slots__:
         value = getattr(event, name)
         body[name] = (
             value

@@ -1,9 +1,10 @@
-"""``GET /api/drones/logs`` (seed Table 4.12, Example 24): the event log as plain text."""
+"""``GET /api/drones/logs``: the event log as plain text."""
 
 from __future__ import annotations
 
 import re
 from datetime import UTC, datetime
+from typing import Any
 
 import pytest
 from rest_framework.test import APIClient
@@ -30,7 +31,7 @@ def logged(seed: FleetSeed) -> FleetSeed:
     return seed
 
 
-def _lines(response) -> list[str]:  # type: ignore[no-untyped-def]
+def _lines(response: Any) -> list[str]:
     assert response.status_code == 200, response.content
     assert response["Content-Type"] == "text/plain; charset=utf-8"
     return b"".join(response.streaming_content).decode().splitlines()

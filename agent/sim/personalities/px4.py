@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import struct
+from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -127,7 +128,7 @@ class Px4(Personality):
     def boot(self) -> None:
         super().boot()
         self.main, self.sub = AUTO, LOITER
-        self.setpoint = None
+        self.setpoint: tuple[str, Any] | None = None
         #: Altitude (AMSL) a takeoff accepted while disarmed climbs to at the next arm.
         self.takeoff_alt: float | None = None
         if not hasattr(self, "events"):
@@ -266,7 +267,7 @@ class Px4(Personality):
         v = self.v
         if v.landed:
             return
-        # The seed observed that PX4 never returns lower than 10 m above home.
+        # PX4 (as observed on SITL) never returns lower than 10 m above home, whatever RTL_RETURN_ALT says.
         v.start_rtl(v.home_alt + max(self.params["RTL_RETURN_ALT"], 10.0))
 
     # --- commands -----------------------------------------------------------------------------

@@ -31,7 +31,7 @@ def run_cli(*args: str, timeout: float = 10) -> subprocess.CompletedProcess:
     )
 
 
-def test_it_reads_the_simulator_part_of_a_seed_style_fleet_file(tmp_path):
+def test_it_reads_the_simulator_part_of_a_fleet_file(tmp_path):
     fleet = tmp_path / "fleet.yml"
     fleet.write_text(
         """
@@ -110,6 +110,7 @@ def test_the_cli_prints_one_line_per_vehicle_and_stops_on_sigterm():
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     try:
+        assert proc.stdout is not None
         lines = [proc.stdout.readline() for _ in range(4)]
     finally:
         proc.terminate()

@@ -597,7 +597,7 @@ export interface MissionChangedEvent {
   new: string | null;
 }
 
-/** One line of the drone event log; ``source`` for commands sent. */
+/** One line of the drone event log (docs/reference.md); ``source`` for commands sent. */
 export interface LogLineEvent {
   event: "LogLine";
   drone_id: string;
