@@ -24,16 +24,10 @@ from django.conf import settings
 
 from accounts.roles import Role, has_role
 from accounts.tokens import user_of_token
+from fleet.live.codes import CLOSE_FORBIDDEN, CLOSE_UNAUTHENTICATED
 
 SUBPROTOCOL = "fleetdeck"
 TOKEN_SUBPROTOCOL_PREFIX = "token."
-
-#: Close codes sent after the handshake, so that the browser sees them (a refused handshake
-#: reaches it as a bare HTTP 403).
-CLOSE_UNAUTHENTICATED = 4401
-CLOSE_FORBIDDEN = 4403
-CLOSE_TOO_SLOW = 4008
-CLOSE_UNAVAILABLE = 1011
 
 
 @dataclass(frozen=True, slots=True)

@@ -21,6 +21,12 @@ told with ``{"type": "dropped", "count": n, "total": N}`` before its next teleme
 are never dropped: a client that lets ``max_events`` of them pile up is :attr:`overflowed` and
 must be disconnected (it reloads the fleet on reconnecting).
 
+A client gets nothing but its snapshot first: telemetry waits (coalesced as usual) until
+:meth:`ClientStream.offer_snapshot`, which puts the snapshot ahead of any event that arrived while it
+was read. No frame is larger than ``MAX_FRAME_CHARS``: a snapshot goes in parts
+(``{"type": "snapshot", "part": i, "parts": n, "drones": {...}}``, sent one after the other with
+nothing between them), and a large telemetry batch or events backlog in several frames.
+
 Payloads stay the JSON strings the bridge published: frames are built by concatenation, so a
 message fanned out to many clients is parsed by none of them.
 """
@@ -29,6 +35,7 @@ from __future__ import annotations
 
 import json
 from collections import deque
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Literal
 
@@ -36,6 +43,13 @@ from typing import Literal
 BURST = 2.0
 #: Events in one frame at most, so that a long backlog still goes out in frames of bounded size.
 MAX_EVENTS_PER_FRAME = 500
+
+#: Characters of one frame's JSON at most (one part of a snapshot, one telemetry batch, one events
+#: frame). daphne refuses to send a websocket message over 1 MiB (its
+#: ``--websocket-max-message-size``): the sender failed on the ~1.2 MB snapshot of 1,000 drones. Four
+#: UTF-8 bytes a character at worst stay below that; a browser also parses a smaller frame in a
+#: shorter task. Only a single entry (one drone, one event) larger than this makes a larger frame.
+MAX_FRAME_CHARS = 200_000
 
 FrameKind = Literal["telemetry", "event", "control"]
 
@@ -101,10 +115,40 @@ def forgotten_drone(raw_event: str) -> str | None:
     return drone_id if isinstance(drone_id, str) else None
 
 
-def telemetry_frame(messages: dict[str, str]) -> str:
-    """``{"type": "telemetry", "drones": {...}}`` from raw JSON messages by drone id."""
-    body = ",".join(f"{_quoted(drone_id)}:{raw}" for drone_id, raw in messages.items())
-    return f'{{"type":"telemetry","drones":{{{body}}}}}'
+def bounded(entries: Iterable[str], limit: int = MAX_FRAME_CHARS) -> Iterator[list[str]]:
+    """``entries`` in consecutive groups of at most ``limit`` characters in all (a longer entry
+    alone in its group), for frames that stay below the websocket's message size."""
+    group: list[str] = []
+    size = 0
+    for entry in entries:
+        if group and size + len(entry) > limit:
+            yield group
+            group, size = [], 0
+        group.append(entry)
+        size += len(entry) + 1  # the comma
+    if group:
+        yield group
+
+
+def drone_entry(drone_id: str, body: str) -> str:
+    """``"<id>":<body>``, one member of a frame's ``drones`` object."""
+    return f"{_quoted(drone_id)}:{body}"
+
+
+def telemetry_frame(entries: list[str]) -> str:
+    """``{"type": "telemetry", "drones": {...}}`` from :func:`drone_entry` members (raw messages)."""
+    return f'{{"type":"telemetry","drones":{{{",".join(entries)}}}}}'
+
+
+def snapshot_frames(entries: list[str]) -> list[str]:
+    """The parts of a snapshot, ``{"type": "snapshot", "part": i, "parts": n, "drones": {...}}``
+    with ``i`` from 1 to ``n``, from :func:`drone_entry` members (one part when there are none)."""
+    groups = list(bounded(entries)) or [[]]
+    parts = len(groups)
+    return [
+        f'{{"type":"snapshot","part":{index},"parts":{parts},"drones":{{{",".join(group)}}}}}'
+        for index, group in enumerate(groups, start=1)
+    ]
 
 
 def events_frame(raw_events: list[str]) -> str:
@@ -133,6 +177,7 @@ class ClientStream:
         self._telemetry_frames = 0
         self._events_waiting = 0
         self._last_flush = now - limits.min_gap_s
+        self._snapshot_offered = False
         self._dropped_unreported = 0
         #: Telemetry samples dropped because this client was too slow, since it connected.
         self.dropped_total = 0
@@ -143,8 +188,9 @@ class ClientStream:
 
     # -- input -------------------------------------------------------------------------------
 
-    def offer_telemetry(self, drone_id: str, raw: str) -> float:
-        """Keep ``raw`` as the drone's pending message; returns when a flush can send it.
+    def offer_telemetry(self, drone_id: str, raw: str) -> float | None:
+        """Keep ``raw`` as the drone's pending message; returns when a flush can send it (None:
+        not before the client's first snapshot, which :meth:`offer_snapshot` is told of).
 
         The caller must flush by then even if an earlier :meth:`next_flush_at` said later: that
         answer may have been the time a rate-limited drone gets its token back, and a message of
@@ -153,6 +199,8 @@ class ClientStream:
         if drone_id in self._pending:
             self.coalesced_total += 1
         self._pending[drone_id] = raw
+        if not self._snapshot_offered:
+            return None
         return max(self._ready_at(drone_id), self._last_flush + self.limits.min_gap_s)
 
     def offer_event(self, raw_event: str) -> None:
@@ -165,8 +213,27 @@ class ClientStream:
             self.forget(drone_id)
 
     def offer_control(self, text: str) -> None:
-        """A frame of the server's own (snapshot, notices): in order, never dropped, not counted."""
+        """A frame of the server's own (a notice): in order, never dropped, not counted."""
         self._outbox.append(_Frame("control", text))
+
+    def drop_pending(self) -> None:
+        """Forget the telemetry not yet flushed, just before a snapshot is read from Redis: the
+        snapshot holds those samples or newer ones (the bridge's pipeline writes a drone's
+        telemetry before it publishes it), and sent after it they would only repeat it or take
+        a drone back in time. Counted as coalesced (replaced by a newer sample)."""
+        self.coalesced_total += len(self._pending)
+        self._pending.clear()
+
+    def offer_snapshot(self, frames: list[str]) -> None:
+        """The parts of a snapshot (:func:`snapshot_frames`), together. The client's first goes
+        ahead of the events that arrived while it was read, and lets its telemetry flow; a later
+        one (Redis regained or rebuilt) takes its place in order."""
+        parts = [_Frame("control", text) for text in frames]
+        if self._snapshot_offered:
+            self._outbox.extend(parts)
+        else:
+            self._outbox.extendleft(reversed(parts))
+            self._snapshot_offered = True
 
     # -- flushing ----------------------------------------------------------------------------
 
@@ -178,16 +245,16 @@ class ClientStream:
         return bucket.at + (1.0 - bucket.tokens) * self._interval
 
     def next_flush_at(self) -> float | None:
-        """When :meth:`flush` has something to send (None: nothing pending)."""
-        if not self._pending:
+        """When :meth:`flush` has something to send (None: nothing pending, or no snapshot yet)."""
+        if not self._pending or not self._snapshot_offered:
             return None
         earliest = min(self._ready_at(drone_id) for drone_id in self._pending)
         return max(earliest, self._last_flush + self.limits.min_gap_s)
 
     def flush(self, now: float) -> bool:
         """Move the pending telemetry whose drones have a token into one batch frame in the outbox;
-        True when a frame was built."""
-        if not self._pending or now < self._last_flush + self.limits.min_gap_s:
+        True when a frame was built. Nothing is flushed before the client's first snapshot."""
+        if not self._pending or not self._snapshot_offered or now < self._last_flush + self.limits.min_gap_s:
             return False
         batch: dict[str, str] = {}
         for drone_id, raw in self._pending.items():
@@ -206,10 +273,11 @@ class ClientStream:
         for drone_id in batch:
             del self._pending[drone_id]
         self._last_flush = now
-        if self._telemetry_frames >= self.limits.max_backlog:
-            self._drop_oldest_telemetry()
-        self._outbox.append(_Frame("telemetry", telemetry_frame(batch), len(batch)))
-        self._telemetry_frames += 1
+        for group in bounded(drone_entry(drone_id, raw) for drone_id, raw in batch.items()):
+            if self._telemetry_frames >= self.limits.max_backlog:
+                self._drop_oldest_telemetry()
+            self._outbox.append(_Frame("telemetry", telemetry_frame(group), len(group)))
+            self._telemetry_frames += 1
         return True
 
     def _drop_oldest_telemetry(self) -> None:
@@ -235,8 +303,15 @@ class ClientStream:
             self._telemetry_frames -= 1
         elif frame.kind == "event":
             events = [frame.text]
+            size = len(frame.text)
             outbox = self._outbox
-            while outbox and outbox[0].kind == "event" and len(events) < MAX_EVENTS_PER_FRAME:
+            while (
+                outbox
+                and outbox[0].kind == "event"
+                and len(events) < MAX_EVENTS_PER_FRAME
+                and size + len(outbox[0].text) < MAX_FRAME_CHARS
+            ):
+                size += len(outbox[0].text) + 1
                 events.append(outbox.popleft().text)
             self._events_waiting -= len(events)
             return events_frame(events)

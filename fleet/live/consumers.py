@@ -1,17 +1,18 @@
 """``/ws/fleet``: authorise, then hand the socket to the process's live hub (fleet.live.hub).
 
 Frames sent to the client (JSON text):
-- ``{"type": "snapshot", "drones": {id: {"record": {...}, "telemetry": {...}}}}`` first;
+- ``{"type": "snapshot", "part": i, "parts": n, "drones": {id: {"record": {...}, "telemetry": {...}}}}``
+  first: the fleet in ``n`` consecutive parts (nothing comes between them), each a share of the drones;
 - ``{"type": "telemetry", "drones": {id: <telemetry message>, ...}}``, at most
   ``FLEETDECK_WS_MAX_RATE_HZ`` times a second per drone;
 - ``{"type": "events", "events": [<event_to_dict(...)>, ...]}``: state changes, commands, log lines,
   in order, every event waiting when the frame is sent;
 - ``{"type": "dropped", "count": n, "total": N}``: telemetry samples lost because this client was slow;
 - ``{"type": "live", "ok": false|true}``: the ground lost / regained its Redis subscription.
-Close codes: 4401 not authenticated, 4403 no viewer role, 4008 too slow (events piled up), 1011 Redis
-unavailable. 4401 and 4403 also come later, when a check every ``FLEETDECK_WS_AUTH_RECHECK_S``
-finds the token deleted, the user deactivated or logged out, or the role withdrawn. The client
-sends nothing; whatever it sends is ignored.
+Close codes: 4401 not authenticated, 4403 no viewer role, 4008 too slow (events piled up), 4011 Redis
+unavailable or a frame the server could not send. 4401 and 4403 also come later, when a check every
+``FLEETDECK_WS_AUTH_RECHECK_S`` finds the token deleted, the user deactivated or logged out, or the
+role withdrawn. The client sends nothing; whatever it sends is ignored.
 """
 
 from __future__ import annotations
@@ -23,8 +24,9 @@ from typing import Any
 from channels.generic.websocket import AsyncWebsocketConsumer
 from django.conf import settings
 
-from fleet.live.auth import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE, authorise, chosen_subprotocol, reauthorise
+from fleet.live.auth import authorise, chosen_subprotocol, reauthorise
 from fleet.live.coalesce import LiveLimits
+from fleet.live.codes import CLOSE_UNAVAILABLE
 from fleet.live.flow import SCOPE_KEY
 from fleet.live.hub import LiveClient, LiveUnavailable, hub_for
 
@@ -56,7 +58,7 @@ class FleetConsumer(AsyncWebsocketConsumer):
             return
         hub = hub_for(settings.REDIS_URL, live_limits())
         try:
-            self.live = await hub.attach(self._send_text, self._too_slow)
+            self.live = await hub.attach(self._send_text, self._close_soon)
         except LiveUnavailable as exc:
             log.error("refusing a websocket: %s", exc)
             await self.close(code=CLOSE_UNAVAILABLE)
@@ -87,8 +89,8 @@ class FleetConsumer(AsyncWebsocketConsumer):
             await flow.writable()
         await self.send(text_data=text)
 
-    def _too_slow(self) -> None:
-        asyncio.get_running_loop().create_task(self.close(code=CLOSE_TOO_SLOW))
+    def _close_soon(self, code: int) -> None:
+        asyncio.get_running_loop().create_task(self.close(code=code))
 
     async def disconnect(self, code: int) -> None:
         if self._rechecks is not None:

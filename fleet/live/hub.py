@@ -6,7 +6,9 @@ Why not the channel layer: a ``group_send`` per telemetry message costs ~460 us 
 to ``fd:telem-batch`` (all telemetry of one bridge pipeline in one message: fleet/bridge/batch.py)
 and ``fd:events`` (docs/ground-contract.md) and hands every message to each
 client's :class:`~fleet.live.coalesce.ClientStream`, which never blocks. Each client has its own
-sender task, so a client whose socket is slow only delays itself.
+sender task, so a client whose socket is slow only delays itself; a send that fails (a frame the
+server refuses, say) closes that client's socket with 4011 and a log line, never leaves it open
+and silent.
 
 If the Redis subscription breaks, messages published meanwhile are lost to the websocket: every
 client is told (``{"type": "live", "ok": false}``, then ``ok: true`` with a fresh snapshot when the
@@ -20,7 +22,7 @@ import asyncio
 import contextlib
 import json
 import logging
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Iterable
 
 import redis.asyncio as aioredis
 from redis.exceptions import ConnectionError as RedisConnectionError
@@ -29,7 +31,8 @@ from redis.exceptions import TimeoutError as RedisTimeoutError
 
 from fleet.bridge import batch as telemetry_batch
 from fleet.bridge import keys
-from fleet.live.coalesce import ClientStream, LiveLimits
+from fleet.live.coalesce import ClientStream, LiveLimits, drone_entry, snapshot_frames
+from fleet.live.codes import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE
 from fleet.runtime import calm_gc
 
 log = logging.getLogger("fleet.live")
@@ -45,6 +48,8 @@ REBUILT_MARK = '"event":"LiveStateRebuilt"'
 HUB_CLIENT_NAME = "fleetdeck-live-hub"
 
 Send = Callable[[str], Awaitable[None]]
+#: Closes the client's socket with a close code (it cannot be awaited where the hub decides it).
+Close = Callable[[int], None]
 
 
 class LiveUnavailable(RuntimeError):
@@ -54,11 +59,11 @@ class LiveUnavailable(RuntimeError):
 class LiveClient:
     """One connected websocket as the hub sees it: its stream, its sender task, its flush timer."""
 
-    def __init__(self, hub: Hub, send: Send, on_overflow: Callable[[], None]):
+    def __init__(self, hub: Hub, send: Send, close_socket: Close):
         self.hub = hub
         self.stream = ClientStream(hub.limits, hub.loop.time())
         self._send = send
-        self._on_overflow = on_overflow
+        self._close_socket = close_socket
         self._wake = asyncio.Event()
         self._flush_handle: asyncio.TimerHandle | None = None
         self._closed = False
@@ -66,7 +71,8 @@ class LiveClient:
 
     # Called by the hub's reader, in the event loop; nothing here awaits.
     def telemetry(self, drone_id: str, raw: str) -> None:
-        self._flush_by(self.stream.offer_telemetry(drone_id, raw))
+        if (due := self.stream.offer_telemetry(drone_id, raw)) is not None:
+            self._flush_by(due)
 
     def event(self, raw: str) -> None:
         self.stream.offer_event(raw)
@@ -78,6 +84,13 @@ class LiveClient:
     def control(self, text: str) -> None:
         self.stream.offer_control(text)
         self._wake.set()
+
+    def snapshot(self, frames: list[str]) -> None:
+        """The parts of a snapshot; the first lets the telemetry waiting for it go."""
+        self.stream.offer_snapshot(frames)
+        self._wake.set()
+        if (due := self.stream.next_flush_at()) is not None:
+            self._flush_by(due)
 
     def _flush_by(self, due: float) -> None:
         """Have the flush timer fire at ``due`` at the latest: a timer set later (for a
@@ -102,7 +115,7 @@ class LiveClient:
                 "websocket client let %d events pile up: disconnecting it", self.hub.limits.max_events
             )
             self.close()
-            self._on_overflow()
+            self._close_socket(CLOSE_TOO_SLOW)
 
     async def _send_loop(self) -> None:
         while True:
@@ -111,7 +124,15 @@ class LiveClient:
                 self._wake.clear()
                 await self._wake.wait()
                 continue
-            await self._send(text)
+            try:
+                await self._send(text)
+            except Exception:
+                log.exception(
+                    "could not send a %d-character frame to a websocket client: closing it", len(text)
+                )
+                self.close()  # this task ends here
+                self._close_socket(CLOSE_UNAVAILABLE)
+                return
 
     def close(self) -> None:
         self._closed = True
@@ -153,18 +174,19 @@ class Hub:
         self.clients: set[LiveClient] = set()
         self._subscription: _Subscription | None = None
 
-    async def attach(self, send: Send, on_overflow: Callable[[], None]) -> LiveClient:
-        """Register a client, with a snapshot of the fleet as its first frame; the subscription is
-        live before the snapshot is read, so nothing falls between the two. Whatever ends this
-        early (Redis, a timeout, the connection cancelled) leaves the client unregistered."""
+    async def attach(self, send: Send, close_socket: Close) -> LiveClient:
+        """Register a client, with a snapshot of the fleet as its first frames; the subscription is
+        live before the snapshot is read, so nothing falls between the two, and what arrives
+        meanwhile waits behind it. Whatever ends this early (Redis, a timeout, the connection
+        cancelled) leaves the client unregistered."""
         if self._subscription is None:
             self._subscription = _Subscription(self)
         subscription = self._subscription
-        client = LiveClient(self, send, on_overflow)
+        client = LiveClient(self, send, close_socket)
         self.clients.add(client)
         try:
             await asyncio.wait_for(subscription.subscribed.wait(), SUBSCRIBE_TIMEOUT_S)
-            client.control(await self.snapshot(subscription.redis))
+            client.snapshot(await self.snapshot(subscription.redis, [client]))
         except BaseException as exc:
             unused = self._unregister(client)  # at once: a second cancellation cannot skip it
             if unused is not None:
@@ -189,18 +211,22 @@ class Hub:
         return subscription
 
     @staticmethod
-    async def snapshot(redis: aioredis.Redis) -> str:
-        """``{"type": "snapshot", "drones": {id: {"record": ..., "telemetry": ...}}}`` from Redis."""
+    async def snapshot(redis: aioredis.Redis, clients: Iterable[LiveClient]) -> list[str]:
+        """The parts of ``{"type": "snapshot", "drones": {id: {"record": ..., "telemetry": ...}}}``
+        from Redis (fleet.live.coalesce.snapshot_frames), for ``clients``, whose telemetry not yet
+        flushed it replaces."""
+        for client in clients:
+            client.stream.drop_pending()
         ids = sorted(await redis.smembers(keys.DRONES))
         values: list[str | None] = []
         if ids:
             names = [name for drone_id in ids for name in (keys.record(drone_id), keys.telem(drone_id))]
             values = await redis.mget(names)
-        parts = []
+        entries = []
         for index, drone_id in enumerate(ids):
             record, telemetry = values[2 * index] or "null", values[2 * index + 1] or "null"
-            parts.append(f'{json.dumps(drone_id)}:{{"record":{record},"telemetry":{telemetry}}}')
-        return f'{{"type":"snapshot","drones":{{{",".join(parts)}}}}}'
+            entries.append(drone_entry(drone_id, f'{{"record":{record},"telemetry":{telemetry}}}'))
+        return snapshot_frames(entries)
 
     async def _read(self, subscription: _Subscription) -> None:
         """Subscribe and dispatch until cancelled, resubscribing after a failure: a message the
@@ -252,9 +278,9 @@ class Hub:
                     client.event(raw)
                 if REBUILT_MARK in raw:
                     # Redis had restarted empty: a snapshot sent meanwhile may have missed drones.
-                    snapshot = await self.snapshot(redis)
+                    snapshot = await self.snapshot(redis, list(self.clients))
                     for client in list(self.clients):
-                        client.control(snapshot)
+                        client.snapshot(snapshot)
 
     def _announce_down(self, detail: str) -> None:
         text = json.dumps({"type": "live", "ok": False, "detail": f"Redis subscription lost: {detail}"})
@@ -262,10 +288,10 @@ class Hub:
             client.control(text)
 
     async def _announce_up(self, redis: aioredis.Redis) -> None:
-        snapshot = await self.snapshot(redis)
+        snapshot = await self.snapshot(redis, list(self.clients))
         for client in self.clients:
             client.control('{"type":"live","ok":true}')
-            client.control(snapshot)
+            client.snapshot(snapshot)
 
 
 _hubs: dict[tuple[int, str], Hub] = {}

@@ -10,10 +10,13 @@ from fleet.domain.events import CommandSource, DroneForgotten, SourceKind, event
 from fleet.live.coalesce import (
     BURST,
     MAX_EVENTS_PER_FRAME,
+    MAX_FRAME_CHARS,
     ClientStream,
     LiveLimits,
+    drone_entry,
     events_frame,
     forgotten_drone,
+    snapshot_frames,
     telemetry_frame,
 )
 
@@ -27,6 +30,14 @@ def drain(stream: ClientStream) -> list[dict]:
     while (text := stream.pop_frame()) is not None:
         frames.append(json.loads(text))
     return frames
+
+
+def synced(limits: LiveLimits) -> ClientStream:
+    """A client's stream once its first snapshot is out (its telemetry waits for that)."""
+    stream = ClientStream(limits, now=0.0)
+    stream.offer_snapshot(snapshot_frames([]))
+    assert drain(stream) == [{"type": "snapshot", "part": 1, "parts": 1, "drones": {}}]
+    return stream
 
 
 def run(stream: ClientStream, until: float, step: float, publish: dict[str, float], start: float = 0.0):
@@ -51,7 +62,8 @@ def run(stream: ClientStream, until: float, step: float, publish: dict[str, floa
 
 
 def test_frames_are_valid_json_built_from_raw_messages() -> None:
-    frame = json.loads(telemetry_frame({"drone01": telem("drone01", 1), 'we"ird': telem('we"ird', 2)}))
+    entries = [drone_entry("drone01", telem("drone01", 1)), drone_entry('we"ird', telem('we"ird', 2))]
+    frame = json.loads(telemetry_frame(entries))
     assert frame == {
         "type": "telemetry",
         "drones": {
@@ -66,7 +78,7 @@ def test_frames_are_valid_json_built_from_raw_messages() -> None:
 
 
 def test_it_keeps_only_the_latest_telemetry_of_each_drone_between_flushes() -> None:
-    stream = ClientStream(LiveLimits(max_rate_hz=5, min_gap_s=0.02), now=0.0)
+    stream = synced(LiveLimits(max_rate_hz=5, min_gap_s=0.02))
     for seq in range(1, 6):
         stream.offer_telemetry("drone01", telem("drone01", seq))
     stream.offer_telemetry("drone02", telem("drone02", 9))
@@ -80,7 +92,7 @@ def test_it_keeps_only_the_latest_telemetry_of_each_drone_between_flushes() -> N
 
 
 def test_a_drone_faster_than_the_limit_is_sent_at_the_limit() -> None:
-    stream = ClientStream(LiveLimits(max_rate_hz=5, min_gap_s=0.02), now=0.0)
+    stream = synced(LiveLimits(max_rate_hz=5, min_gap_s=0.02))
     frames = run(stream, until=10.0, step=0.005, publish={"fast": 0.02})  # 50 Hz in
     sent = sum(1 for f in frames if "fast" in f["drones"])
     assert 5 * 10 <= sent <= 5 * 10 + BURST
@@ -89,14 +101,14 @@ def test_a_drone_faster_than_the_limit_is_sent_at_the_limit() -> None:
 
 def test_a_drone_at_the_limit_is_never_held_back() -> None:
     """5 Hz in, 5 Hz allowed: every message goes out, in the first flush after it arrives."""
-    stream = ClientStream(LiveLimits(max_rate_hz=5, min_gap_s=0.02), now=0.0)
+    stream = synced(LiveLimits(max_rate_hz=5, min_gap_s=0.02))
     frames = run(stream, until=10.0, step=0.01, publish={"d1": 0.2, "d2": 0.2})
     assert sum(1 for f in frames if "d1" in f["drones"]) == 50
     assert stream.coalesced_total == 0
 
 
 def test_batches_are_at_least_the_minimum_gap_apart() -> None:
-    stream = ClientStream(LiveLimits(max_rate_hz=5, min_gap_s=0.1), now=0.0)
+    stream = synced(LiveLimits(max_rate_hz=5, min_gap_s=0.1))
     stream.offer_telemetry("d1", telem("d1", 1))
     assert stream.flush(0.0)
     stream.offer_telemetry("d2", telem("d2", 2))
@@ -106,7 +118,7 @@ def test_batches_are_at_least_the_minimum_gap_apart() -> None:
 
 
 def test_a_rate_limited_drone_is_flushed_when_its_token_is_back() -> None:
-    stream = ClientStream(LiveLimits(max_rate_hz=2, min_gap_s=0.0), now=0.0)
+    stream = synced(LiveLimits(max_rate_hz=2, min_gap_s=0.0))
     for seq in range(3):  # burst of two passes, the third waits for a token
         stream.offer_telemetry("d1", telem("d1", seq))
         stream.flush(0.0)
@@ -118,7 +130,7 @@ def test_a_rate_limited_drone_is_flushed_when_its_token_is_back() -> None:
 
 
 def test_events_waiting_go_out_together_in_order_and_never_coalesced() -> None:
-    stream = ClientStream(LiveLimits(), now=0.0)
+    stream = synced(LiveLimits())
     count = MAX_EVENTS_PER_FRAME + 100
     for index in range(count):
         stream.offer_event(json.dumps({"event": "LogLine", "n": index}))
@@ -130,7 +142,7 @@ def test_events_waiting_go_out_together_in_order_and_never_coalesced() -> None:
 
 
 def test_a_forgotten_drone_leaves_no_pending_sample_and_comes_back_with_a_fresh_bucket() -> None:
-    stream = ClientStream(LiveLimits(max_rate_hz=2, min_gap_s=0.0), now=0.0)
+    stream = synced(LiveLimits(max_rate_hz=2, min_gap_s=0.0))
     for seq in range(3):  # two pass with the burst; the third waits for a token
         stream.offer_telemetry("gone", telem("gone", seq))
         stream.offer_telemetry("kept", telem("kept", seq))
@@ -160,7 +172,7 @@ def test_only_a_well_formed_forget_event_names_a_drone() -> None:
 
 
 def test_a_slow_client_loses_its_oldest_telemetry_and_is_told_how_much() -> None:
-    stream = ClientStream(LiveLimits(max_rate_hz=100, min_gap_s=0.0, max_backlog=3), now=0.0)
+    stream = synced(LiveLimits(max_rate_hz=100, min_gap_s=0.0, max_backlog=3))
     stream.offer_event('{"event":"first"}')
     for tick in range(5):  # the client reads nothing meanwhile
         stream.offer_telemetry("d1", telem("d1", tick))
@@ -176,7 +188,7 @@ def test_a_slow_client_loses_its_oldest_telemetry_and_is_told_how_much() -> None
 
 
 def test_events_piling_up_mark_the_client_overflowed_instead_of_being_dropped() -> None:
-    stream = ClientStream(LiveLimits(max_events=3), now=0.0)
+    stream = synced(LiveLimits(max_events=3))
     for index in range(3):
         stream.offer_event(json.dumps({"n": index}))
     assert not stream.overflowed
@@ -195,7 +207,7 @@ def test_it_refuses_nonsensical_limits_by_name() -> None:
 def test_offering_a_message_says_when_it_can_go_out() -> None:
     """A rate-limited drone's message waits for its token; a drone with a token only waits for the
     minimum gap, whatever the other pending drones wait for."""
-    stream = ClientStream(LiveLimits(max_rate_hz=2, min_gap_s=0.01), now=0.0)
+    stream = synced(LiveLimits(max_rate_hz=2, min_gap_s=0.01))
     for seq, now in enumerate((0.0, 0.01)):  # the burst of two goes out; the bucket is empty
         stream.offer_telemetry("slow", telem("slow", seq))
         assert stream.flush(now)
@@ -204,3 +216,75 @@ def test_offering_a_message_says_when_it_can_go_out() -> None:
     assert stream.offer_telemetry("fresh", telem("fresh", 3)) == pytest.approx(0.02)
     assert stream.flush(0.02)
     assert list(drain(stream)[-1]["drones"]) == ["fresh"]
+
+
+# -- the snapshot first, and frames of bounded size ----------------------------------------------
+
+
+def test_nothing_but_the_snapshot_goes_out_before_it() -> None:
+    """Telemetry and events that arrive while the snapshot is read wait behind it: the snapshot
+    comes first, then the events in order, then the newest telemetry of each drone."""
+    stream = ClientStream(LiveLimits(max_rate_hz=5, min_gap_s=0.0), now=0.0)
+    assert stream.offer_telemetry("d1", telem("d1", 1)) is None  # no flush is due before it
+    stream.offer_event('{"event":"early"}')
+    stream.offer_telemetry("d1", telem("d1", 2))
+    assert stream.next_flush_at() is None
+    assert not stream.flush(1.0)
+    stream.offer_snapshot(snapshot_frames([drone_entry("d1", '{"record":null,"telemetry":null}')]))
+    assert stream.next_flush_at() is not None
+    assert stream.flush(1.0)
+    frames = drain(stream)
+    assert [f["type"] for f in frames] == ["snapshot", "events", "telemetry"]
+    assert frames[2]["drones"]["d1"]["seq"] == 2
+
+
+def test_a_later_snapshot_takes_its_place_in_order() -> None:
+    stream = synced(LiveLimits(max_rate_hz=5, min_gap_s=0.0))
+    stream.offer_event('{"event":"before"}')
+    stream.offer_snapshot(snapshot_frames([]))
+    stream.offer_event('{"event":"after"}')
+    assert [f["type"] for f in drain(stream)] == ["events", "snapshot", "events"]
+
+
+def test_telemetry_read_before_a_snapshot_is_replaced_by_it() -> None:
+    stream = synced(LiveLimits(max_rate_hz=5, min_gap_s=0.0))
+    stream.offer_telemetry("d1", telem("d1", 1))
+    stream.drop_pending()
+    assert stream.next_flush_at() is None
+    assert stream.coalesced_total == 1
+
+
+def test_a_large_snapshot_goes_in_bounded_parts_holding_every_drone_once() -> None:
+    body = json.dumps({"record": {"pad": "r" * 700}, "telemetry": {"pad": "t" * 500}})
+    ids = [f"d{i:04d}" for i in range(1000)]
+    parts = snapshot_frames([drone_entry(drone_id, body) for drone_id in ids])
+    assert len(parts) > 1
+    assert all(len(text) <= MAX_FRAME_CHARS + 100 for text in parts)  # the envelope's few characters
+    frames = [json.loads(text) for text in parts]
+    assert [(f["part"], f["parts"]) for f in frames] == [(i, len(parts)) for i in range(1, len(parts) + 1)]
+    assert [drone_id for f in frames for drone_id in f["drones"]] == ids
+
+
+def test_a_large_telemetry_batch_goes_in_bounded_frames_with_every_sample() -> None:
+    stream = synced(LiveLimits(max_rate_hz=5, min_gap_s=0.0))
+    padding = "x" * 900
+    for index in range(1000):
+        stream.offer_telemetry(f"d{index:04d}", json.dumps({"seq": index, "pad": padding}))
+    assert stream.flush(1.0)
+    texts = []
+    while (text := stream.pop_frame()) is not None:
+        texts.append(text)
+    assert len(texts) > 1 and all(len(text) <= MAX_FRAME_CHARS + 100 for text in texts)
+    seqs = [m["seq"] for text in texts for m in json.loads(text)["drones"].values()]
+    assert seqs == list(range(1000))
+
+
+def test_large_events_go_in_bounded_frames() -> None:
+    stream = synced(LiveLimits())
+    for index in range(300):
+        stream.offer_event(json.dumps({"event": "LogLine", "n": index, "text": "y" * 2000}))
+    texts = []
+    while (text := stream.pop_frame()) is not None:
+        texts.append(text)
+    assert len(texts) > 1 and all(len(text) <= MAX_FRAME_CHARS + 100 for text in texts)
+    assert [e["n"] for text in texts for e in json.loads(text)["events"]] == list(range(300))

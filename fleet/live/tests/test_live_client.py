@@ -1,11 +1,14 @@
-"""The hub's per-client timer on a real event loop (no Redis: the reader is never started)."""
+"""The hub's per-client timer and sender on a real event loop (no Redis: the reader is never started)."""
 
 from __future__ import annotations
 
 import asyncio
 import json
+import logging
 
-from fleet.live.coalesce import LiveLimits
+import pytest
+
+from fleet.live.coalesce import LiveLimits, snapshot_frames
 from fleet.live.hub import Hub, LiveClient
 
 
@@ -20,11 +23,14 @@ def test_a_drone_with_a_token_is_not_held_behind_a_rate_limited_one() -> None:
         done = asyncio.Event()
 
         async def send(text: str) -> None:
-            sent.append(sorted(json.loads(text)["drones"]))
+            frame = json.loads(text)
+            if frame["type"] == "telemetry":
+                sent.append(sorted(frame["drones"]))
             if len(sent) == 4:
                 done.set()
 
-        client = LiveClient(hub, send, on_overflow=lambda: None)
+        client = LiveClient(hub, send, close_socket=lambda code: None)
+        client.snapshot(snapshot_frames([]))
         try:
             for seq in range(3):  # two pass with the burst, the third waits ~0.5 s for a token
                 client.telemetry("slow", json.dumps({"seq": seq}))
@@ -37,3 +43,37 @@ def test_a_drone_with_a_token_is_not_held_behind_a_rate_limited_one() -> None:
         return sent
 
     assert asyncio.run(scenario()) == [["slow"], ["slow"], ["fresh"], ["slow"]]
+
+
+def test_a_frame_that_cannot_be_sent_closes_the_socket_with_4011_and_a_log_line(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """The web server refuses a frame (daphne: a message over its size limit): the client is not
+    left open and silent, its socket is closed and the reason logged."""
+
+    async def scenario() -> list[int]:
+        loop = asyncio.get_running_loop()
+        hub = Hub("redis://unused", LiveLimits(), loop)
+        codes: list[int] = []
+        closed = asyncio.Event()
+
+        async def send(text: str) -> None:
+            raise ValueError("tried to send a message exceeding the payload limit")
+
+        def close_socket(code: int) -> None:
+            codes.append(code)
+            closed.set()
+
+        client = LiveClient(hub, send, close_socket)
+        try:
+            client.snapshot(snapshot_frames([]))
+            await asyncio.wait_for(closed.wait(), 5)
+            client.telemetry("d1", json.dumps({"seq": 1}))  # after the failure: nothing more
+            await asyncio.sleep(0.05)
+        finally:
+            client.close()
+        return codes
+
+    with caplog.at_level(logging.ERROR, logger="fleet.live"):
+        assert asyncio.run(scenario()) == [4011]
+    assert "could not send" in caplog.text and "payload limit" in caplog.text

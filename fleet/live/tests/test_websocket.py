@@ -26,6 +26,7 @@ from fleet.bridge import batch, keys
 from fleet.domain.descriptions import LogLevel
 from fleet.domain.drone import DroneState
 from fleet.domain.events import LiveStateRebuilt, LogLine, StateChanged, event_to_dict
+from fleet.live.hub import Hub
 
 #: Redis database of these tests (keys only: pub/sub ignores the database index, hence unique ids).
 REDIS_DB = 5
@@ -132,6 +133,16 @@ def log_event(drone_id: str, index: int) -> str:
 
 def new_id() -> str:
     return f"ws{uuid.uuid4().hex[:8]}"
+
+
+def known_drone(url: str) -> tuple[redis.Redis, str]:
+    """A drone the ground knows (record ``ready``, telemetry ``seq`` 0), and a client of its Redis."""
+    drone = new_id()
+    rdb = redis.Redis.from_url(url)
+    rdb.sadd(keys.DRONES, drone)
+    rdb.set(keys.record(drone), json.dumps({"droneId": drone, "state": "ready"}))
+    rdb.set(keys.telem(drone), telemetry(drone, 0))
+    return rdb, drone
 
 
 # -- who may connect ------------------------------------------------------------------------------
@@ -309,11 +320,7 @@ def test_a_stream_whose_access_holds_stays_open_through_the_checks(
 
 def test_a_viewer_gets_a_snapshot_then_telemetry_and_events(live_redis: str, user_with: Callable) -> None:
     token = issue_token(user_with(Role.VIEWER))
-    drone = new_id()
-    rdb = redis.Redis.from_url(live_redis)
-    rdb.sadd(keys.DRONES, drone)
-    rdb.set(keys.record(drone), json.dumps({"droneId": drone, "state": "ready"}))
-    rdb.set(keys.telem(drone), telemetry(drone, 0))
+    rdb, drone = known_drone(live_redis)
 
     async def scenario() -> None:
         comm = communicator(f"/ws/fleet?token={token}")
@@ -473,3 +480,35 @@ def test_after_the_bridge_rebuilt_an_empty_redis_every_client_gets_a_new_snapsho
         await comm.disconnect()
 
     run(scenario)
+
+
+def test_telemetry_arriving_while_the_snapshot_is_read_waits_behind_it(
+    live_redis: str, user_with: Callable, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The snapshot is read from Redis after the subscription is live; a telemetry batch published
+    meanwhile reaches the hub first, and flushed at once it would go out before the snapshot. The
+    read is made slow here (a batch published, then time for a flush) so that the batch comes
+    during it on every run."""
+    token = issue_token(user_with(Role.VIEWER))
+    rdb, drone = known_drone(live_redis)
+    read_snapshot = Hub.snapshot
+
+    async def slow_snapshot(redis_client: aioredis.Redis, clients: Any) -> list[str]:
+        frames = await read_snapshot(redis_client, clients)
+        await redis_client.publish(keys.TELEMETRY_BATCH, batch.encode([(drone, telemetry(drone, 1))]))
+        await asyncio.sleep(0.3)  # the reader hands the batch on and the flush timer fires
+        return frames
+
+    monkeypatch.setattr(Hub, "snapshot", staticmethod(slow_snapshot))
+
+    async def scenario() -> None:
+        comm = communicator(f"/ws/fleet?token={token}")
+        assert (await comm.connect(timeout=5))[0]
+        frames = await frames_until(comm, lambda f: any(x["type"] == "telemetry" for x in f))
+        assert [f["type"] for f in frames] == ["snapshot", "telemetry"]
+        assert frames[0]["drones"][drone]["telemetry"]["seq"] == 0
+        assert frames[1]["drones"][drone]["seq"] == 1
+        await comm.disconnect()
+
+    run(scenario)
+    rdb.close()

@@ -5,9 +5,23 @@
 import type { FleetEvent, Telemetry } from "../generated/protocol";
 import type { DroneRecord } from "./types";
 
+export interface SnapshotDrone {
+  record: DroneRecord | null;
+  telemetry: Telemetry | null;
+}
+
+/** One part of a snapshot: the fleet comes in `parts` consecutive frames, `part` 1 to `parts`,
+ * each with a share of the drones (no frame comes between them). */
 export interface SnapshotFrame {
   type: "snapshot";
-  drones: Record<string, { record: DroneRecord | null; telemetry: Telemetry | null }>;
+  part: number;
+  parts: number;
+  drones: Record<string, SnapshotDrone>;
+}
+
+/** A whole snapshot, its parts put together (./snapshot.ts): every drone of the fleet. */
+export interface Snapshot {
+  drones: Record<string, SnapshotDrone>;
 }
 
 export interface TelemetryFrame {
@@ -46,6 +60,10 @@ function isObject(value: unknown): value is Record<string, unknown> {
   return typeof value === "object" && value !== null && !Array.isArray(value);
 }
 
+function isCount(value: unknown): value is number {
+  return typeof value === "number" && Number.isInteger(value) && value >= 1;
+}
+
 /** The frame in `text`, or a FrameError saying what was wrong with it. */
 export function parseFrame(text: string): LiveFrame {
   let value: unknown;
@@ -57,9 +75,14 @@ export function parseFrame(text: string): LiveFrame {
   if (!isObject(value)) throw new FrameError("not a JSON object");
   switch (value.type) {
     case "snapshot":
+      if (!isObject(value.drones)) throw new FrameError("snapshot frame without a drones object");
+      if (!isCount(value.parts) || !isCount(value.part) || value.part > value.parts) {
+        throw new FrameError(`snapshot frame with part ${String(value.part)} of ${String(value.parts)}`);
+      }
+      return value as unknown as SnapshotFrame;
     case "telemetry":
-      if (!isObject(value.drones)) throw new FrameError(`${value.type} frame without a drones object`);
-      return value as unknown as LiveFrame;
+      if (!isObject(value.drones)) throw new FrameError("telemetry frame without a drones object");
+      return value as unknown as TelemetryFrame;
     case "events":
       if (!Array.isArray(value.events)) throw new FrameError("events frame without an events list");
       return value as unknown as EventsFrame;

@@ -43,6 +43,8 @@ class FakeTimers implements Timers {
   }
 }
 
+const WHOLE_SNAPSHOT = { type: "snapshot", part: 1, parts: 1, drones: {} };
+
 function setUp() {
   const sockets: FakeSocket[] = [];
   const timers = new FakeTimers();
@@ -79,7 +81,7 @@ describe("LiveClient", () => {
     const { client, sockets, seen } = setUp();
     client.start();
     expect(client.status.state).toBe("connecting");
-    sockets[0]!.receive({ type: "snapshot", drones: {} });
+    sockets[0]!.receive(WHOLE_SNAPSHOT);
     expect(client.status.state).toBe("live");
     expect(seen.snapshots).toBe(1);
   });
@@ -87,7 +89,7 @@ describe("LiveClient", () => {
   it("reconnects after a drop with growing delays, and starts over after a snapshot", () => {
     const { client, sockets, timers, seen } = setUp();
     client.start();
-    sockets[0]!.receive({ type: "snapshot", drones: {} });
+    sockets[0]!.receive(WHOLE_SNAPSHOT);
     sockets[0]!.drop(1006);
     expect(client.status).toMatchObject({ state: "reconnecting", retryInMs: 500 });
     expect(timers.fire()).toBe(500);
@@ -96,12 +98,36 @@ describe("LiveClient", () => {
     sockets[2]!.drop(1006);
     expect(timers.fire()).toBe(2000);
     // The new connection's snapshot replaces what the page knew and resets the back-off.
-    sockets[3]!.receive({ type: "snapshot", drones: {} });
+    sockets[3]!.receive(WHOLE_SNAPSHOT);
     expect(seen.snapshots).toBe(2);
     expect(client.status.state).toBe("live");
-    sockets[3]!.drop(1011);
+    sockets[3]!.drop(4011);
     expect(client.status).toMatchObject({ state: "reconnecting", retryInMs: 500 });
     expect(client.status.detail).toContain("Redis");
+  });
+
+  it("is live only once every part of the snapshot arrived, and says when a frame came between them", () => {
+    const { client, sockets, seen } = setUp();
+    client.start();
+    sockets[0]!.receive({ type: "snapshot", part: 1, parts: 2, drones: { d1: { record: null, telemetry: null } } });
+    expect(seen.snapshots).toBe(0);
+    expect(client.status.state).toBe("connecting");
+    sockets[0]!.receive({ type: "telemetry", drones: {} });
+    expect(client.badFrameCount).toBe(1);
+    sockets[0]!.receive({ type: "snapshot", part: 2, parts: 2, drones: { d2: { record: null, telemetry: null } } });
+    expect(seen.snapshots).toBe(1);
+    expect(client.status.state).toBe("live");
+  });
+
+  it("drops the parts of a snapshot that the closed socket did not finish", () => {
+    const { client, sockets, timers, seen } = setUp();
+    client.start();
+    sockets[0]!.receive({ type: "snapshot", part: 1, parts: 2, drones: {} });
+    sockets[0]!.drop(1006);
+    timers.fire();
+    sockets[1]!.receive({ type: "snapshot", part: 2, parts: 2, drones: {} });
+    expect(seen.snapshots).toBe(0);
+    expect(client.badFrameCount).toBe(1);
   });
 
   it("stops for good and says so when the session is gone", () => {
@@ -116,12 +142,12 @@ describe("LiveClient", () => {
   it("shows the ground's lost live feed until the snapshot that follows its return", () => {
     const { client, sockets } = setUp();
     client.start();
-    sockets[0]!.receive({ type: "snapshot", drones: {} });
+    sockets[0]!.receive(WHOLE_SNAPSHOT);
     sockets[0]!.receive({ type: "live", ok: false, detail: "Redis subscription lost" });
     expect(client.status).toMatchObject({ state: "degraded", detail: "Redis subscription lost" });
     sockets[0]!.receive({ type: "live", ok: true });
     expect(client.status.state).toBe("degraded");
-    sockets[0]!.receive({ type: "snapshot", drones: {} });
+    sockets[0]!.receive(WHOLE_SNAPSHOT);
     expect(client.status.state).toBe("live");
   });
 

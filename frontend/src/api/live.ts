@@ -5,7 +5,7 @@
  * trust:
  *
  * - `connecting`: first connection, no snapshot yet;
- * - `live`: a snapshot arrived and frames flow;
+ * - `live`: a whole snapshot arrived (all its parts: ./snapshot.ts) and frames flow;
  * - `degraded`: the socket is open but the ground lost its Redis subscription (frames missed;
  *   a snapshot follows when it is back);
  * - `reconnecting`: the socket closed; the next attempt is scheduled (`retryInMs`);
@@ -17,9 +17,10 @@ import {
   type EventsFrame,
   FrameError,
   parseFrame,
-  type SnapshotFrame,
+  type Snapshot,
   type TelemetryFrame,
 } from "./frames";
+import { SnapshotAssembler } from "./snapshot";
 
 export type LinkState = "connecting" | "live" | "degraded" | "reconnecting" | "closed";
 
@@ -31,7 +32,8 @@ export interface LinkStatus {
 }
 
 export interface LiveHandlers {
-  snapshot(frame: SnapshotFrame): void;
+  /** The whole fleet, once every part of a snapshot arrived. */
+  snapshot(snapshot: Snapshot): void;
   telemetry(frame: TelemetryFrame): void;
   events(frame: EventsFrame): void;
   dropped?(frame: DroppedFrame): void;
@@ -61,10 +63,11 @@ export interface Timers {
 export const CLOSE_UNAUTHENTICATED = 4401;
 export const CLOSE_FORBIDDEN = 4403;
 export const CLOSE_TOO_SLOW = 4008;
+export const CLOSE_UNAVAILABLE = 4011;
 
 const CLOSE_REASONS: Record<number, string> = {
   [CLOSE_TOO_SLOW]: "the browser fell behind the live stream",
-  1011: "the ground station cannot reach its live state (Redis)",
+  [CLOSE_UNAVAILABLE]: "the ground station cannot serve its live state (Redis unavailable, or a frame it could not send)",
   1006: "the connection to the ground station was lost",
   1001: "the ground station is restarting",
 };
@@ -80,6 +83,7 @@ export class LiveClient {
   private retry: number | null = null;
   private stopped = false;
   private badFrames = 0;
+  private readonly assembler = new SnapshotAssembler();
   private readonly makeSocket: SocketFactory;
   private readonly backoff: Backoff;
   private readonly timers: Timers;
@@ -143,6 +147,7 @@ export class LiveClient {
       return;
     }
     this.socket = socket;
+    this.assembler.reset();
     socket.onmessage = (event) => {
       if (this.socket === socket) this.receive(String(event.data));
     };
@@ -157,23 +162,34 @@ export class LiveClient {
   }
 
   private receive(text: string): void {
-    let frame;
     try {
-      frame = parseFrame(text);
+      this.handle(text);
     } catch (error) {
-      if (error instanceof FrameError) {
-        this.badFrames += 1;
-        this.handlers.badFrame?.(error);
-        return;
-      }
-      throw error;
+      if (!(error instanceof FrameError)) throw error;
+      this.bad(error);
+    }
+  }
+
+  private bad(error: FrameError): void {
+    this.badFrames += 1;
+    this.handlers.badFrame?.(error);
+  }
+
+  private handle(text: string): void {
+    const frame = parseFrame(text);
+    if (frame.type === "snapshot") {
+      const whole = this.assembler.add(frame);
+      if (whole === null) return;
+      this.backoff.reset();
+      this.handlers.snapshot(whole);
+      this.setStatus({ state: "live", detail: "live" });
+      return;
+    }
+    if (this.assembler.assembling) {
+      // The server sends nothing between the parts; said, and the frame still used.
+      this.bad(new FrameError(`a ${frame.type} frame came between the parts of a snapshot`));
     }
     switch (frame.type) {
-      case "snapshot":
-        this.backoff.reset();
-        this.handlers.snapshot(frame);
-        this.setStatus({ state: "live", detail: "live" });
-        break;
       case "telemetry":
         this.handlers.telemetry(frame);
         break;

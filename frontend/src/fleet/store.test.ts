@@ -60,10 +60,10 @@ const update = (state: string, extra: Record<string, unknown> = {}): FleetEvent 
 describe("FleetStore", () => {
   it("takes every drone of a snapshot and drops the drones it no longer lists", () => {
     const store = new FleetStore(60_000, () => 1000);
-    store.applySnapshot({ type: "snapshot", drones: { d1: { record: record("d1"), telemetry: telemetry("d1") }, d2: { record: null, telemetry: null } } });
+    store.applySnapshot({ drones: { d1: { record: record("d1"), telemetry: telemetry("d1") }, d2: { record: null, telemetry: null } } });
     expect([...store.drones.keys()]).toEqual(["d1", "d2"]);
     expect(store.get("d1")!.sensors).toEqual(["temperature"]);
-    store.applySnapshot({ type: "snapshot", drones: { d1: { record: record("d1"), telemetry: telemetry("d1") } } });
+    store.applySnapshot({ drones: { d1: { record: record("d1"), telemetry: telemetry("d1") } } });
     expect([...store.drones.keys()]).toEqual(["d1"]);
     expect(store.synced).toBe(true);
   });
@@ -74,7 +74,7 @@ describe("FleetStore", () => {
     store.applyTelemetry({ type: "telemetry", drones: { d1: telemetry("d1", 40.6335) } });
     now = 3000;
     store.applyTelemetry({ type: "telemetry", drones: { d1: telemetry("d1", 40.6336) } });
-    store.applySnapshot({ type: "snapshot", drones: { d1: { record: record("d1"), telemetry: telemetry("d1", 40.6336) } } });
+    store.applySnapshot({ drones: { d1: { record: record("d1"), telemetry: telemetry("d1", 40.6336) } } });
     expect(store.get("d1")!.trail.length).toBe(2);
   });
 
@@ -125,5 +125,13 @@ describe("FleetStore", () => {
     store.onEvent((e) => seen.push(e.event));
     store.applyEvents({ type: "events", events: [update("start"), update("finish")] });
     expect(seen).toEqual(["CommandUpdate", "CommandUpdate"]);
+  });
+
+  it("takes the ground's LiveStateRebuilt for no drone", () => {
+    const store = new FleetStore(60_000, () => 1000);
+    const rebuilt = { event: "LiveStateRebuilt", at_ms: 1, drones: 3 } as FleetEvent;
+    store.applyEvents({ type: "events", events: [rebuilt] });
+    expect(store.drones.size).toBe(0);
+    expect(store.listVersion).toBe(0);
   });
 });

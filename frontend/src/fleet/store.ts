@@ -6,7 +6,7 @@
  * arrives or leaves, its state or mission changes), so the map and the list redraw only when
  * needed, however many frames arrive. Listeners get each event, for the log and the panels.
  */
-import type { SnapshotFrame, TelemetryFrame, EventsFrame } from "../api/frames";
+import type { EventsFrame, Snapshot, TelemetryFrame } from "../api/frames";
 import type { DroneRecord } from "../api/types";
 import type {
   CommandSource,
@@ -91,9 +91,9 @@ export class FleetStore {
     return this.drones.get(id);
   }
 
-  applySnapshot(frame: SnapshotFrame): void {
+  applySnapshot(snapshot: Snapshot): void {
     const seen = new Set<string>();
-    for (const [id, entry] of Object.entries(frame.drones)) {
+    for (const [id, entry] of Object.entries(snapshot.drones)) {
       seen.add(id);
       const view = this.view(id);
       if (entry.record !== null) this.applyRecord(view, entry.record);
@@ -183,6 +183,8 @@ export class FleetStore {
     if (event.event === "DroneForgotten") {
       return this.drones.delete(event.drone_id);
     }
+    // The ground's, about no drone: the snapshot that follows it brings the fleet again.
+    if (event.event === "LiveStateRebuilt") return false;
     const known = this.drones.has(event.drone_id);
     if (!known && event.drone_id === "") return false; // a ground event, not about a drone
     const view = this.view(event.drone_id);

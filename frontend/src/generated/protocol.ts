@@ -503,6 +503,7 @@ export type CommandStatus = {
   command?: string;
   component?: string;
   reason?: string;
+  detail?: string;
   coords?: {
     lat: number;
     lon: number;
@@ -633,6 +634,13 @@ export interface DroneForgottenEvent {
   source: CommandSource;
 }
 
+/** Redis had lost the live state (restarted empty) and the bridge wrote it again: whoever read the fleet from Redis meanwhile (a websocket snapshot) should read it again. */
+export interface LiveStateRebuiltEvent {
+  event: "LiveStateRebuilt";
+  at_ms: number;
+  drones: number;
+}
+
 export type FleetEvent =
   | RegisteredEvent
   | ReconnectedEvent
@@ -645,7 +653,8 @@ export type FleetEvent =
   | LogLineEvent
   | MissionEndRequestedEvent
   | CriticalBatteryReturnEvent
-  | DroneForgottenEvent;
+  | DroneForgottenEvent
+  | LiveStateRebuiltEvent;
 
 export const DRONE_RECORD_KEYS = ["droneId", "registered", "lastMessage", "telem", "state", "timedOut", "manual", "currentCommand", "queuedCommand", "errors", "warns", "battery", "sensors", "mission", "missionEndRequested", "revision"] as const;
 export type DroneRecordKey = (typeof DRONE_RECORD_KEYS)[number];
