@@ -1,7 +1,7 @@
 """Front-end benchmark (not a test): the fleet page in headless Chromium with N synthetic drones at
 5 Hz, through the real path (ROS 2 → bridge → Redis → daphne → /ws/fleet → the page).
 
-    .venv/bin/python bench/bench_frontend.py --drones 200,1000 [--seconds 15] [--loads 3]
+    .venv/bin/python bench/bench_frontend.py --drones 200,1000 [--seconds 15] [--loads 3] [--profile DIR]
 
 Per N: ``bench/load_telemetry.py`` publishes N drones' telemetry on the bridge's topic; once the
 ground knows all N, a viewer logged in through the login page opens the fleet page (built front-end,
@@ -15,6 +15,11 @@ served by daphne as ``./fleetdeck run`` serves it) with one drone selected, and 
 - *map redraws* per second and the draw's duration (p50, p95), telemetry samples received per
   second, and samples the server dropped because the page read too slowly.
 
+With ``--profile DIR`` the fps measurement runs under Chromium's JavaScript sampling profiler (CDP
+``Profiler``, which costs the page some speed: the figures of such a run are not the benchmark's):
+the profile is written to ``DIR/fleet-<N>.cpuprofile`` (DevTools, Performance panel, opens it) and
+the functions with the most self time are printed.
+
 Targets: ≥ 50 fps with 200 drones, ≥ 30 fps with 1,000, first drone drawn ≤ 1 s. The browser,
 daphne, the bridge and the load generator share this machine's two cores; each row starts by
 measuring how late a 1 ms sleep wakes up, so a busy host shows as such.
@@ -23,6 +28,7 @@ measuring how late a 1 ms sleep wakes up, so a busy host shows as such.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import subprocess
@@ -121,6 +127,26 @@ COUNT_SAMPLES_JS = """
 """
 
 
+def profile_top(profile: dict[str, Any], count: int = 15) -> list[tuple[float, str]]:
+    """The ``count`` functions with the most self time in a CDP CPU profile: (ms, "name url:line")."""
+    nodes = {node["id"]: node for node in profile["nodes"]}
+    self_us: dict[int, float] = {}
+    for node_id, delta in zip(profile["samples"], profile["timeDeltas"], strict=True):
+        self_us[node_id] = self_us.get(node_id, 0.0) + delta
+    by_function: dict[str, float] = {}
+    for node_id, micros in self_us.items():
+        frame = nodes[node_id]["callFrame"]
+        where = frame["url"].rsplit("/", 1)[-1]
+        name = (
+            f"{frame['functionName'] or '(anonymous)'} {where}:{frame['lineNumber'] + 1}"
+            if where
+            else frame["functionName"]
+        )
+        by_function[name] = by_function.get(name, 0.0) + micros
+    ranked = sorted(by_function.items(), key=lambda item: -item[1])[:count]
+    return [(round(micros / 1000, 1), name) for name, micros in ranked]
+
+
 def wait_drones(client: redis.Redis, n: int, timeout_s: float = 60) -> None:
     deadline = time.monotonic() + timeout_s
     while client.scard("fd:drones") < n:
@@ -132,6 +158,45 @@ def wait_drones(client: redis.Redis, n: int, timeout_s: float = 60) -> None:
 
 
 FIRST_DRAWN = "window.fleetdeck.layer.stats.firstDroneDrawnAt"
+
+#: Installed before every page load: when the websocket opened and when its first frames arrived
+#: (ms since the navigation's start), to break the time to the first drone down.
+SOCKET_TIMES_JS = """
+(() => {
+  const Native = window.WebSocket;
+  const times = (window.__socketTimes = { created: null, open: null, frames: [] });
+  window.WebSocket = class extends Native {
+    constructor(...args) {
+      super(...args);
+      times.created = performance.now();
+      this.addEventListener("open", () => (times.open = performance.now()));
+      this.addEventListener("message", (event) => {
+        if (times.frames.length < 40) times.frames.push([performance.now(), String(event.data).slice(0, 60)]);
+      });
+    }
+  };
+})();
+"""
+
+#: The breakdown of one load, read once the first drone is drawn.
+LOAD_BREAKDOWN_JS = """
+() => {
+  const nav = performance.getEntriesByType("navigation")[0];
+  const t = window.__socketTimes;
+  const parts = t.frames.filter(([, head]) => head.startsWith('{"type":"snapshot"'));
+  const last = parts.find(([, head]) => /"part":(\\d+),"parts":\\1,/.test(head));
+  return {
+    html: nav.responseEnd,
+    dom_ready: nav.domContentLoadedEventEnd,
+    socket_created: t.created,
+    socket_open: t.open,
+    snapshot_first_part: parts.length ? parts[0][0] : null,
+    snapshot_last_part: last ? last[0] : null,
+    snapshot_parts: parts.length,
+    drawn: window.fleetdeck.layer.stats.firstDroneDrawnAt,
+  };
+}
+"""
 #: What the page knows, for the message of a wait that timed out.
 STATE_JS = """() => { const fd = window.fleetdeck; if (!fd) return "no page handle";
   return {drones: fd.store.drones.size, link: fd.linkStatus(), stats: fd.layer.stats}; }"""
@@ -144,6 +209,52 @@ def wait_page(page: Any, condition: str, timeout_s: float = 120) -> None:
         page.wait_for_function(condition, polling=100, timeout=timeout_s * 1000)
     except Exception as exc:
         raise RuntimeError(f"the page never met {condition}: {page.evaluate(STATE_JS)}") from exc
+
+
+def trace_top(trace: dict[str, Any], count: int = 15) -> list[tuple[float, str]]:
+    """The ``count`` kinds of task with the most time on the page's main thread in a Chromium
+    trace: (ms, name). Tasks nest (a ``RunTask`` holds a ``FunctionCall``), so the rows overlap."""
+    events = trace["traceEvents"]
+    main = {
+        (e["pid"], e["tid"])
+        for e in events
+        if e.get("ph") == "M" and e.get("name") == "thread_name" and e["args"].get("name") == "CrRendererMain"
+    }
+    by_name: dict[str, float] = {}
+    for e in events:
+        if e.get("ph") == "X" and (e.get("pid"), e.get("tid")) in main:
+            by_name[e["name"]] = by_name.get(e["name"], 0.0) + e.get("dur", 0)
+    ranked = sorted(by_name.items(), key=lambda item: -item[1])[:count]
+    return [(round(micros / 1000, 1), name) for name, micros in ranked]
+
+
+TRACE_CATEGORIES = ["devtools.timeline", "disabled-by-default-devtools.timeline", "v8", "blink"]
+
+
+def measure(
+    browser: Any, context: Any, page: Any, n: int, args: argparse.Namespace
+) -> tuple[dict, int, dict | None]:
+    """The page's figures over ``args.seconds``, the telemetry samples it received meanwhile, and
+    when ``args.profile`` asks for it, the top functions of its CPU profile and the top tasks of
+    its main thread."""
+    samples_before = page.evaluate("() => window.__samples")
+    cdp = None
+    if args.profile is not None:
+        args.profile.mkdir(parents=True, exist_ok=True)
+        cdp = context.new_cdp_session(page)
+        cdp.send("Profiler.enable")
+        cdp.send("Profiler.setSamplingInterval", {"interval": 500})
+        cdp.send("Profiler.start")
+        browser.start_tracing(page=page, categories=TRACE_CATEGORIES)
+    got = page.evaluate(MEASURE_JS, args.seconds)
+    samples = page.evaluate("() => window.__samples") - samples_before
+    if cdp is None:
+        return got, samples, None
+    trace = json.loads(browser.stop_tracing())
+    (args.profile / f"fleet-{n}.trace.json").write_text(json.dumps(trace))
+    profile = cdp.send("Profiler.stop")["profile"]
+    (args.profile / f"fleet-{n}.cpuprofile").write_text(json.dumps(profile))
+    return got, samples, {"functions_self_ms": profile_top(profile), "main_thread_ms": trace_top(trace)}
 
 
 def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dict[str, Any]:
@@ -189,18 +300,18 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
             page.on("console", lambda m: m.type == "error" and errors.append(m.text))
             page.on("pageerror", lambda e: errors.append(str(e)))
             log_in(page, base, USER, PASSWORD)
-            first_drawn = []
+            page.add_init_script(SOCKET_TIMES_JS)
+            loads = []
             for _ in range(args.loads):
                 page.goto(f"{base}/")
                 wait_page(page, f"() => window.fleetdeck && {FIRST_DRAWN} !== null")
-                first_drawn.append(page.evaluate(f"() => {FIRST_DRAWN}"))
+                loads.append(page.evaluate(LOAD_BREAKDOWN_JS))
+            first_drawn = [load["drawn"] for load in loads]
             wait_page(page, f"() => window.fleetdeck.store.drones.size >= {n}")
             page.evaluate(f"() => window.fleetdeck.select('{PREFIX}0000')")
             page.evaluate(COUNT_SAMPLES_JS)
             page.wait_for_timeout(2000)  # the panel's first sensor poll and chart
-            samples_before = page.evaluate("() => window.__samples")
-            got = page.evaluate(MEASURE_JS, args.seconds)
-            samples = page.evaluate("() => window.__samples") - samples_before
+            got, samples, top = measure(browser, context, page, n, args)
             context.close()
     finally:
         gen.terminate()
@@ -223,11 +334,13 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
         "drones_drawn": got["drawnDrones"],
         "first_drone_drawn_ms_median": round(statistics.median(first_drawn), 0),
         "first_drone_drawn_ms_max": round(max(first_drawn), 0),
+        "first_load_breakdown_ms": [{k: v if v is None else round(v) for k, v in x.items()} for x in loads],
         "loads": args.loads,
         "link": got["link"],
         "console_errors": errors,
         "sleep_1ms_late_p99_ms": round(lateness["p99"], 2),
         "load_average": [round(x, 2) for x in os.getloadavg()],
+        **({"profile": top} if top is not None else {}),
     }
 
 
@@ -251,6 +364,7 @@ def main() -> None:
     parser.add_argument("--loads", type=int, default=3, help="page loads timed per row")
     parser.add_argument("--warm-up", type=float, default=3.0)
     parser.add_argument("--json", type=Path, help="also write the results here")
+    parser.add_argument("--profile", type=Path, help="profile the page's JavaScript; write the profiles here")
     args = parser.parse_args()
 
     with ros_bench_session() as redis_url, tempfile.TemporaryDirectory(prefix="bench-frontend-") as tmp:

@@ -18,6 +18,7 @@ from channels.routing import ProtocolTypeRouter, URLRouter  # noqa: E402
 
 from fleet.live.flow import ServerWriteFlow  # noqa: E402
 from fleet.live.origin import BrowserOriginValidator  # noqa: E402
+from fleet.runtime import calm_gc  # noqa: E402
 from webapp.routing import websocket_urlpatterns  # noqa: E402
 
 application = ProtocolTypeRouter(
@@ -28,3 +29,7 @@ application = ProtocolTypeRouter(
         ),
     }
 )
+
+# Start-up is over once the application is built: the collector's one long pass happens here, not
+# when the first websocket arrives (measured: 0.7 s on a busy host, before that client's snapshot).
+calm_gc()

@@ -33,7 +33,6 @@ from fleet.bridge import batch as telemetry_batch
 from fleet.bridge import keys
 from fleet.live.coalesce import ClientStream, LiveLimits, drone_entry, snapshot_frames
 from fleet.live.codes import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE
-from fleet.runtime import calm_gc
 
 log = logging.getLogger("fleet.live")
 
@@ -307,5 +306,4 @@ def hub_for(redis_url: str, limits: LiveLimits) -> Hub:
         for stale in [k for k, h in _hubs.items() if h.loop.is_closed()]:
             del _hubs[stale]
         hub = _hubs[key] = Hub(redis_url, limits, loop)
-        calm_gc()  # the web process is serving by the first websocket: its start-up is over
     return hub

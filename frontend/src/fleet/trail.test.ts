@@ -30,4 +30,16 @@ describe("Trail", () => {
     for (let i = 0; i < 5; i += 1) trail.add(i, LAT + i * METRE_LAT, LON, i, 0);
     expect([0, 1, 2].map((i) => trail.alts[trail.index(i)])).toEqual([2, 3, 4]);
   });
+
+  it("starts small and grows to its capacity, keeping the samples in order", () => {
+    const trail = new Trail({ windowMs: 1e9, capacity: 100, minStepM: 0 });
+    expect(trail.times.length).toBeLessThan(100);
+    trail.add(0, LAT, LON, 0, 0);
+    trail.expire(1e9 + 1); // the ring's start moves away from index 0 before it grows
+    for (let i = 1; i <= 130; i += 1) trail.add(1e9 + i, LAT + i * METRE_LAT, LON, i, 0);
+    expect(trail.length).toBe(100);
+    expect(trail.times.length).toBe(100);
+    const alts = Array.from({ length: trail.length }, (_, i) => trail.alts[trail.index(i)]);
+    expect(alts).toEqual(Array.from({ length: 100 }, (_, i) => i + 31));
+  });
 });

@@ -3,6 +3,9 @@
  * home, speed) for the map's trail and the panel's charts. A sample is kept when the drone moved
  * at least `minStepM` or `maxGapMs` passed since the last one, so a hovering drone costs one
  * sample every few seconds instead of five a second; samples older than the window are dropped.
+ * The ring starts small and doubles as samples come, up to `capacity`: a thousand drones that have
+ * just appeared cost a few kilobytes each, not the 60 KB of a full ring (allocated, and zeroed, on
+ * the snapshot that brought them, while the operator waits for the map).
  */
 import { distanceM } from "../geo";
 
@@ -13,12 +16,18 @@ export interface TrailOptions {
   maxGapMs?: number;
 }
 
+/** Samples a new ring holds before it first grows. */
+const FIRST_SIZE = 16;
+
 export class Trail {
-  readonly times: Float64Array;
-  readonly lats: Float64Array;
-  readonly lons: Float64Array;
-  readonly alts: Float64Array;
-  readonly speeds: Float64Array;
+  // Replaced when the ring grows: read them by index() after the last add().
+  times: Float64Array;
+  lats: Float64Array;
+  lons: Float64Array;
+  alts: Float64Array;
+  speeds: Float64Array;
+  /** The most samples kept. */
+  readonly capacity: number;
   private start = 0;
   private count = 0;
   private readonly windowMs: number;
@@ -26,12 +35,13 @@ export class Trail {
   private readonly maxGapMs: number;
 
   constructor(options: TrailOptions) {
-    const capacity = options.capacity ?? 1500;
-    this.times = new Float64Array(capacity);
-    this.lats = new Float64Array(capacity);
-    this.lons = new Float64Array(capacity);
-    this.alts = new Float64Array(capacity);
-    this.speeds = new Float64Array(capacity);
+    this.capacity = options.capacity ?? 1500;
+    const size = Math.min(FIRST_SIZE, this.capacity);
+    this.times = new Float64Array(size);
+    this.lats = new Float64Array(size);
+    this.lons = new Float64Array(size);
+    this.alts = new Float64Array(size);
+    this.speeds = new Float64Array(size);
     this.windowMs = options.windowMs;
     this.minStepM = options.minStepM ?? 0.5;
     this.maxGapMs = options.maxGapMs ?? 2000;
@@ -41,13 +51,9 @@ export class Trail {
     return this.count;
   }
 
-  get capacity(): number {
-    return this.times.length;
-  }
-
   /** Index into the arrays of the i-th sample, oldest first. */
   index(i: number): number {
-    return (this.start + i) % this.capacity;
+    return (this.start + i) % this.times.length;
   }
 
   /** Record a sample; returns whether it was kept. */
@@ -59,13 +65,14 @@ export class Trail {
       const moved = distanceM({ lat: this.lats[last]!, lon: this.lons[last]! }, { lat, lon });
       if (moved < this.minStepM && timeMs - this.times[last]! < this.maxGapMs) return false;
     }
+    if (this.count === this.times.length && this.count < this.capacity) this.grow();
     let slot: number;
-    if (this.count < this.capacity) {
+    if (this.count < this.times.length) {
       slot = this.index(this.count);
       this.count += 1;
     } else {
       slot = this.start;
-      this.start = (this.start + 1) % this.capacity;
+      this.start = (this.start + 1) % this.times.length;
     }
     this.times[slot] = timeMs;
     this.lats[slot] = lat;
@@ -78,9 +85,27 @@ export class Trail {
   /** Drop the samples older than the window before `nowMs`. */
   expire(nowMs: number): void {
     while (this.count > 0 && nowMs - this.times[this.start]! > this.windowMs) {
-      this.start = (this.start + 1) % this.capacity;
+      this.start = (this.start + 1) % this.times.length;
       this.count -= 1;
     }
+  }
+
+  /** Twice the room (at most `capacity`), the samples copied oldest first to the start. */
+  private grow(): void {
+    const { start, count } = this;
+    const length = this.times.length;
+    const size = Math.min(this.capacity, length * 2);
+    const copy = (old: Float64Array): Float64Array => {
+      const next = new Float64Array(size);
+      for (let i = 0; i < count; i += 1) next[i] = old[(start + i) % length]!;
+      return next;
+    };
+    this.times = copy(this.times);
+    this.lats = copy(this.lats);
+    this.lons = copy(this.lons);
+    this.alts = copy(this.alts);
+    this.speeds = copy(this.speeds);
+    this.start = 0;
   }
 
   clear(): void {
