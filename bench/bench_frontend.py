@@ -268,7 +268,9 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
     bridge = start_bridge(env, work / f"bridge-{n}.log", client)
     port = free_port()
     web = start_daphne(env, port, work / f"daphne-{n}.log")
-    publish_s = args.warm_up + args.loads * 6 + args.seconds + 10
+    # Until stopped below, once the page is measured: a fixed time ran out on a slow host (1,000 drones
+    # registering, page loads of seconds) before the measurement ended, and the page received nothing.
+    publish_s = 3600
     gen = subprocess.Popen(
         [
             sys.executable,
