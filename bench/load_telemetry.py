@@ -25,6 +25,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -102,12 +103,20 @@ class CommandResponder:
         self._executor.shutdown()
 
 
-def publish(pub: object, ids: list[str], rate: float, seconds: float) -> tuple[int, float, float]:
-    """Publish ``rate * seconds`` messages evenly over time, drone after drone; returns how many,
-    how long it took and how far the loop fell behind at worst (s)."""
+def publish(pub: Any, ids: list[str], rate: float, seconds: float) -> tuple[int, int, float, float]:
+    """Publish ``rate * seconds`` messages evenly over time, drone after drone; returns how many were
+    sent, how many the DDS writer refused, how long it took and how far the loop fell behind at
+    worst (s). A refused write (``RCLError`` "cannot publish data", seen at 1,000 drones on a
+    starved host: the reliable writer waited for a slow reader's acknowledgements past its
+    blocking time) is counted, said once on stderr, and the load goes on: the benchmark that
+    started it measures on, instead of every drone going silent for the rest of the run."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+
+    refusal = rclpy_implementation.RCLError
+
     drones = len(ids)
     total = int(rate * seconds)
-    sent = 0
+    sent = refused = 0
     started = time.monotonic()
     late_max = 0.0
     while sent < total:
@@ -116,10 +125,18 @@ def publish(pub: object, ids: list[str], rate: float, seconds: float) -> tuple[i
             late_max = max(late_max, (due - sent) / rate)
         while sent < due:
             i = sent % drones
-            pub.publish(cdr_string(message(ids[i], i, sent // drones)))
+            try:
+                pub.publish(cdr_string(message(ids[i], i, sent // drones)))
+            except refusal as exc:
+                refused += 1
+                if refused == 1:
+                    print(
+                        f"load_telemetry: the DDS writer refused a sample, counting them: {exc}",
+                        file=sys.stderr,
+                    )
             sent += 1
         time.sleep(0.002)
-    return sent, time.monotonic() - started, late_max
+    return sent, refused, time.monotonic() - started, late_max
 
 
 def main() -> None:
@@ -157,7 +174,7 @@ def main() -> None:
     responder = None
     if args.cmd_topic and args.status_topic:
         responder = CommandResponder(node, args.cmd_topic, args.status_topic, set(ids))
-    sent, elapsed, late_max = publish(pub, ids, args.drones * args.rate_hz, args.seconds)
+    sent, refused, elapsed, late_max = publish(pub, ids, args.drones * args.rate_hz, args.seconds)
     # Reliable delivery of the tail: a writer that exits with unacknowledged samples loses them.
     from rclpy.duration import Duration
 
@@ -165,6 +182,7 @@ def main() -> None:
     result = {
         "drones": args.drones,
         "published": sent,
+        "refused": refused,
         "seconds": round(elapsed, 3),
         "rate": round(sent / elapsed, 1),
         "matched": matched,
