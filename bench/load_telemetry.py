@@ -110,6 +110,7 @@ def publish(pub: Any, ids: list[str], rate: float, seconds: float) -> tuple[int,
     starved host: the reliable writer waited for a slow reader's acknowledgements past its
     blocking time) is counted, said once on stderr, and the load goes on: the benchmark that
     started it measures on, instead of every drone going silent for the rest of the run."""
+    import rclpy
     from rclpy.impl.implementation_singleton import rclpy_implementation
 
     refusal = rclpy_implementation.RCLError
@@ -128,6 +129,8 @@ def publish(pub: Any, ids: list[str], rate: float, seconds: float) -> tuple[int,
             try:
                 pub.publish(cdr_string(message(ids[i], i, sent // drones)))
             except refusal as exc:
+                if not rclpy.ok():  # shut down by a signal (the benchmark is done): stop here
+                    raise
                 refused += 1
                 if refused == 1:
                     print(
