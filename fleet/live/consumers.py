@@ -21,6 +21,7 @@ import asyncio
 import logging
 from typing import Any
 
+from autobahn.exception import Disconnected
 from channels.generic.websocket import AsyncWebsocketConsumer
 from django.conf import settings
 
@@ -87,7 +88,12 @@ class FleetConsumer(AsyncWebsocketConsumer):
         flow = self.scope.get(SCOPE_KEY)
         if flow is not None:
             await flow.writable()
-        await self.send(text_data=text)
+        try:
+            await self.send(text_data=text)
+        except Disconnected:
+            # The client closed while the frame was on its way; its disconnect, which comes next,
+            # ends the stream. Any other failure is the hub's to log and close on.
+            return
 
     def _close_soon(self, code: int) -> None:
         asyncio.get_running_loop().create_task(self.close(code=code))
