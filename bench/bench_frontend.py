@@ -354,8 +354,21 @@ def summary(row: dict[str, Any]) -> str:
         f"{row['expected_samples_per_s']:.0f} samples/s received, {row['dropped_samples']} dropped; "
         f"first drone drawn {row['first_drone_drawn_ms_median']:.0f} ms (max "
         f"{row['first_drone_drawn_ms_max']:.0f} ms over {row['loads']} loads); "
-        f"1 ms sleep late p99 {row['sleep_1ms_late_p99_ms']} ms"
+        f"1 ms sleep late p99 {row['sleep_1ms_late_p99_ms']} ms{short_of_telemetry(row)}"
     )
+
+
+#: Below this share of the published samples, a row's fps is not that of a page under full load.
+FULL_LOAD_SHARE = 0.9
+
+
+def short_of_telemetry(row: dict[str, Any]) -> str:
+    """A warning when the ground delivered the page too little of the load (docs/performance.md:
+    on a starved host the load generator's DDS writer stalls behind the bridge)."""
+    share = row["samples_per_s"] / row["expected_samples_per_s"]
+    if share >= FULL_LOAD_SHARE:
+        return ""
+    return f"; NOT UNDER FULL LOAD: the page received {share:.0%} of the telemetry, its fps says little"
 
 
 def main() -> None:
