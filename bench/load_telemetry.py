@@ -106,10 +106,10 @@ class CommandResponder:
 def publish(pub: Any, ids: list[str], rate: float, seconds: float) -> tuple[int, int, float, float]:
     """Publish ``rate * seconds`` messages evenly over time, drone after drone; returns how many were
     sent, how many the DDS writer refused, how long it took and how far the loop fell behind at
-    worst (s). A refused write (``RCLError`` "cannot publish data", seen at 1,000 drones on a
-    starved host: the reliable writer waited for a slow reader's acknowledgements past its
-    blocking time) is counted, said once on stderr, and the load goes on: the benchmark that
-    started it measures on, instead of every drone going silent for the rest of the run."""
+    worst (s). A refused write (``RCLError`` "cannot publish data", seen at 1,000 drones when the
+    reliable writer's samples were not acknowledged in time) is counted, said once on stderr, and
+    the load goes on: the benchmark that started it measures on, instead of every drone going
+    silent for the rest of the run."""
     import rclpy
     from rclpy.impl.implementation_singleton import rclpy_implementation
 
