@@ -30,9 +30,8 @@ import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from urllib.parse import urlsplit, urlunsplit
 
-__all__ = ["RedisServer", "RedisUnavailable", "ensure_redis", "find_redis_server", "redacted"]
+__all__ = ["RedisServer", "RedisUnavailable", "ensure_redis", "find_redis_server"]
 
 _START_TIMEOUT_S = 10.0
 _PORT_ATTEMPTS = 5
@@ -101,16 +100,6 @@ def _pings(host: str, port: int, password: str) -> bool:
             return received == expected
     except OSError:
         return False
-
-
-def redacted(url: str) -> str:
-    """``url`` with its password replaced by ``***``, for banners, logs and error messages."""
-    parts = urlsplit(url)
-    if parts.password is None:
-        return url
-    user = parts.username or ""
-    host = parts.netloc.rsplit("@", 1)[1]
-    return urlunsplit(parts._replace(netloc=f"{user}:***@{host}"))
 
 
 class RedisServer:

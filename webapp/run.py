@@ -41,7 +41,7 @@ from agent.launch.plan import LaunchError
 from agent.launch.supervisor import Child, Supervisor
 from agent.ros_env import apply_defaults
 from agent.ros_spin import StopRequest
-from webapp.redis_server import redacted
+from fleet.domain.env import redacted
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_FLEET = ["-n", "3", "--sensor"]

@@ -23,6 +23,7 @@ from fleet.bridge.monitor import Monitor
 from fleet.bridge.pump import CommandPump
 from fleet.bridge.redis_writer import RedisWriter
 from fleet.bridge.watch import ThreadWatch
+from fleet.domain.env import redacted
 from fleet.domain.updater import StatusUpdater
 from fleet.redis_values import text, texts
 from fleet.runtime import calm_gc
@@ -89,7 +90,7 @@ class Bridge:
             writer_conn.set(keys.EPOCH, "1", nx=True)  # what writes to it from now on relies on
             records = load_records(writer_conn)
         except redis.RedisError as exc:
-            raise BridgeStartError(f"cannot reach Redis at {cfg.redis_url}: {exc}") from None
+            raise BridgeStartError(f"cannot reach Redis at {redacted(cfg.redis_url)}: {exc}") from None
         hook = load_hook(cfg.mission_end_hook) if cfg.mission_end_hook else None
         try:
             auth = BridgeAuth(Keystore(cfg.keystore), fleet.max_clock_skew_ms)

@@ -16,6 +16,7 @@ import os
 import re
 from collections.abc import Callable, Mapping
 from typing import TypeVar
+from urllib.parse import urlsplit, urlunsplit
 
 N = TypeVar("N", int, float)
 _TRUE = frozenset({"1", "true", "yes", "on"})
@@ -136,3 +137,13 @@ def _bounded(name: str, raw: str, number: N, minimum: float | None, maximum: flo
     if maximum is not None and number > maximum:
         raise SettingsError(name, raw, f"at most {maximum}")
     return number
+
+
+def redacted(url: str) -> str:
+    """``url`` with its password replaced by ``***``, for banners, logs and error messages."""
+    parts = urlsplit(url)
+    if parts.password is None:
+        return url
+    user = parts.username or ""
+    host = parts.netloc.rsplit("@", 1)[1]
+    return urlunsplit(parts._replace(netloc=f"{user}:***@{host}"))

@@ -31,6 +31,7 @@ from redis.exceptions import TimeoutError as RedisTimeoutError
 
 from fleet.bridge import batch as telemetry_batch
 from fleet.bridge import keys
+from fleet.domain.env import redacted
 from fleet.live.coalesce import ClientStream, LiveLimits, drone_entry, snapshot_frames
 from fleet.live.codes import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE
 from fleet.redis_values import text, texts
@@ -192,7 +193,9 @@ class Hub:
             if unused is not None:
                 await asyncio.shield(unused.close())
             if isinstance(exc, (TimeoutError, RedisError)):
-                raise LiveUnavailable(f"Redis at {self.redis_url} is not answering: {exc!r}") from None
+                raise LiveUnavailable(
+                    f"Redis at {redacted(self.redis_url)} is not answering: {exc!r}"
+                ) from None
             raise
         return client
 
