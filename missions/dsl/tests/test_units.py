@@ -54,15 +54,20 @@ def test_an_angle_over_a_duration_is_an_angular_speed() -> None:
 
 
 def test_radians_and_degrees_are_one_kind() -> None:
-    assert (math.pi * rad).deg == pytest.approx(180)
-    assert (180 * deg).rad == pytest.approx(math.pi)
+    # Arithmetic is typed as the base Quantity (north + 45 * deg is an Angle, not a Heading):
+    # isinstance narrows each result to the kind whose units it reads.
+    in_rad, in_deg, apart = math.pi * rad, 180 * deg, west - east
+    assert isinstance(in_rad, Angle) and isinstance(in_deg, Angle) and isinstance(apart, Angle)
+    assert in_rad.deg == pytest.approx(180)
+    assert in_deg.rad == pytest.approx(math.pi)
     assert isinstance(north + 45 * deg, Angle)
-    assert (west - east).deg == 180
+    assert apart.deg == 180
 
 
 def test_minutes_are_a_unit_and_min_is_still_callable() -> None:
-    assert (2 * min).s == 120
-    assert isinstance(2 * min, Duration)
+    two_minutes = 2 * min
+    assert isinstance(two_minutes, Duration)
+    assert two_minutes.s == 120
     assert min(3, 1, 2) == 1
 
 
@@ -86,7 +91,7 @@ def test_mixing_units_in_arithmetic_is_an_error_naming_both() -> None:
 
 def test_a_quantity_is_never_silently_a_float() -> None:
     with pytest.raises(UnitError, match=r"write a.deg or a.rad"):
-        math.sin(45 * deg)  # type: ignore[arg-type]
+        math.sin(45 * deg)
 
 
 def test_a_wrong_unit_for_an_argument_names_the_argument() -> None:

@@ -21,7 +21,7 @@ import redis
 import yaml
 
 from agent.sim.config import DEFAULT_ALT, DEFAULT_LAT, DEFAULT_LON
-from fleet.client import BridgeTimeout, FleetClient
+from fleet.client import BridgeTimeout, DroneView, FleetClient
 from fleet.domain.errors import CommandNotAdmitted
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
@@ -96,6 +96,18 @@ class FlyingFleet:
     def sim(self, drone_id: str) -> Simulator:
         return self.sims[self.ids.index(drone_id)]
 
+    def view(self, drone_id: str) -> DroneView:
+        """The ground's view of ``drone_id``, which the bridge must know (the fleet's drones are)."""
+        view = self.client.drone(drone_id)
+        assert view is not None, f"the bridge does not know {drone_id}"
+        return view
+
+    def telemetry(self, drone_id: str) -> dict[str, Any]:
+        """The latest telemetry of ``drone_id``, which must have sent some."""
+        telemetry = self.view(drone_id).telemetry
+        assert telemetry is not None, f"no telemetry from {drone_id} yet"
+        return telemetry
+
     def attach_temperature(
         self,
         drone_id: str,
@@ -123,16 +135,12 @@ class FlyingFleet:
         )
         argv = [sys.executable, "-m", "agent.sensors.temperature", "-c", str(config)]
         self.sensors[drone_id] = ManagedProcess(f"temperature-{drone_id}", argv)
-        wait_until(
-            lambda: "temperature" in self.client.drone(drone_id).drone.sensors, 60, "the sensor listed"
-        )
+        wait_until(lambda: "temperature" in self.view(drone_id).drone.sensors, 60, "the sensor listed")
 
     def detach_temperature(self, drone_id: str) -> None:
         """Stop the sensor node; returns once the ground has dropped the sensor (its timeout)."""
         self.sensors.pop(drone_id).stop()
-        wait_until(
-            lambda: "temperature" not in self.client.drone(drone_id).drone.sensors, 30, "the sensor lost"
-        )
+        wait_until(lambda: "temperature" not in self.view(drone_id).drone.sensors, 30, "the sensor lost")
 
     def stop_agent(self, drone_id: str) -> None:
         """Kill the drone's agent (SIGKILL: it says nothing more); :meth:`start_agent` brings it back."""
@@ -160,7 +168,7 @@ class FlyingFleet:
             return db.execute(query, (value,)).fetchall()
 
     def position(self, drone_id: str) -> tuple[float, float]:
-        position = self.client.drone(drone_id).telemetry["position"]
+        position = self.telemetry(drone_id)["position"]
         return position["lat"], position["lon"]
 
     def ready(self, drone_id: str) -> bool:

@@ -10,6 +10,7 @@ import threading
 from collections.abc import Iterator
 
 import pytest
+from redis.typing import EncodableT, FieldT
 
 from fleet.bridge import keys
 from fleet.bridge.counters import Counters
@@ -63,6 +64,12 @@ def write(fleet: FleetClient, *requests: EndRequest) -> None:
     )
 
 
+def garbled(request: EndRequest, **changes: str) -> dict[FieldT, EncodableT]:
+    """``request``'s stream entry with ``changes``, as the dict redis-py's ``xadd`` takes (a
+    ``dict[str, str]`` is not one: dict is invariant in its types)."""
+    return dict({**request.to_fields(), **changes}.items())
+
+
 def test_a_request_written_before_the_follower_started_reaches_the_mission(fleet: FleetClient) -> None:
     written = from_event(MissionEndRequested("drone01", 1000, "m-1", MissionEndCause.MANUAL, "manual mode"))
     assert written is not None
@@ -105,9 +112,9 @@ def test_garbage_in_the_stream_is_skipped_counted_and_logged(
     key = keys.mission_end("m-3")
     fleet.redis.xadd(key, {"hello": "world"})
     good = EndRequest("drone01", "m-3", MissionEndCause.DRONE_ERROR, "gyro", 5)
-    fleet.redis.xadd(key, {**good.to_fields(), "cause": "tired"})
-    fleet.redis.xadd(key, {**good.to_fields(), "atMs": "soon"})
-    fleet.redis.xadd(key, {**good.to_fields(), "missionId": "m-4"})
+    fleet.redis.xadd(key, garbled(good, cause="tired"))
+    fleet.redis.xadd(key, garbled(good, atMs="soon"))
+    fleet.redis.xadd(key, garbled(good, missionId="m-4"))
     write(fleet, good)
     with caplog.at_level(logging.ERROR, logger="fleet.client"):
         follower = Follower(fleet, "m-3")

@@ -17,7 +17,7 @@ def result(outcome: object) -> tuple[object, object]:
 
 
 def free(fleet: FlyingFleet) -> list[str]:
-    return [d for d in fleet.ids if fleet.client.drone(d).drone.mission_id is None]
+    return [d for d in fleet.ids if fleet.view(d).drone.mission_id is None]
 
 
 def closest(fleet: FlyingFleet, to: str, among: list[str]) -> str:
@@ -29,7 +29,7 @@ def test_ties_go_to_the_fewest_sensors_then_the_highest_battery(fleet: FlyingFle
     fleet.attach_temperature("drone01")
     fleet.sim("drone03").fault(0, fault="battery_drop", fraction=0.6)
     wait_for(
-        lambda: fleet.client.drone("drone03").telemetry["battery"]["remaining_percent"] < 0.65,
+        lambda: fleet.telemetry("drone03")["battery"]["remaining_percent"] < 0.65,
         "drone03 at 60 %",
     )
     outcome, rec = run(
@@ -88,11 +88,11 @@ def test_the_preflight_check_refuses_drones_naming_each_and_why(fleet: FlyingFle
     fleet.sim("drone03").fault(0, fault="health_fail", check="accel")
 
     def all_degraded() -> bool:
-        views = {d: fleet.client.drone(d) for d in fleet.ids}
+        telemetry = {d: fleet.telemetry(d) for d in fleet.ids}
         return (
-            views["drone01"].telemetry["battery"]["remaining_percent"] < 0.25
-            and views["drone02"].telemetry["gpsInfo"]["fixType"] != "fix_3d"
-            and bool(views["drone03"].telemetry["healthFail"])
+            telemetry["drone01"]["battery"]["remaining_percent"] < 0.25
+            and telemetry["drone02"]["gpsInfo"]["fixType"] != "fix_3d"
+            and bool(telemetry["drone03"]["healthFail"])
         )
 
     wait_for(all_degraded, "the three faults in the telemetry")

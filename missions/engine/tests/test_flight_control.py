@@ -89,10 +89,10 @@ def test_cancel_ends_the_mission_applies_on_end_and_frees_the_drone(fleet: Flyin
     took = time.monotonic() - cancelled_at
     assert result(outcome) == (MissionStatus.CANCELLED, Cause.USER), outcome
     assert took < 10, took  # the figure itself is the benchmark's (bench/bench_sandbox.py)
-    assert fleet.client.drone("drone01").drone.mission_id is None
+    assert fleet.view("drone01").drone.mission_id is None
     assert any(t == f"on_end: drone01 told to {on_end}" for t in mission.recorder.texts("engine"))
     truth = fleet.sim("drone01").truth()
-    home = fleet.client.drone("drone01").telemetry["home"]
+    home = fleet.telemetry("drone01")["home"]
     if on_end == "hold":
         time.sleep(2)
         held = fleet.sim("drone01").truth()

@@ -44,7 +44,7 @@ def test_arm_takeoff_move_land_flies_the_drone_and_finishes(fleet: FlyingFleet) 
     truth = fleet.sim("drone01").truth()
     assert truth["relative_alt"] < 0.5, truth
     assert rec.drone_updates[-1] == {"active": [], "used": ["drone01"]}
-    assert fleet.client.drone("drone01").drone.mission_id is None
+    assert fleet.view("drone01").drone.mission_id is None
 
 
 def test_move_to_a_place_at_a_height_or_an_altitude_and_to_coordinates(fleet: FlyingFleet) -> None:
