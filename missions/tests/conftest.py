@@ -18,11 +18,14 @@ pytest_plugins = ["fleet.tests.api_fixtures"]
 BROKER_DB = 14
 
 
-@pytest.fixture(scope="session")
-def broker_url(redis_url: str) -> str:
+@pytest.fixture
+def broker_url(redis_url: str) -> Iterator[str]:
+    """The Celery app's broker for one test; the app's own again afterwards, for the tests after."""
     url = redis_url.rsplit("/", 1)[0] + f"/{BROKER_DB}"
+    previous = celery_app.conf.broker_url
     celery_app.conf.update(broker_url=url)
-    return url
+    yield url
+    celery_app.conf.update(broker_url=previous)
 
 
 @pytest.fixture
