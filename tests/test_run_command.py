@@ -63,7 +63,9 @@ def restarted_pid(lines: list[str], name: str) -> int:
 def test_the_run_command_serves_the_fleet_restarts_a_killed_process_and_stops_on_sigint(tmp_path):
     port = free_port("tcp")
     udp, tcp = free_port_base(2, 1, "udp"), free_port_base(2, 10, "tcp")
-    env = {key: value for key, value in os.environ.items() if key not in ("REDIS_URL", "DATABASE_URL")}
+    # The run's own defaults: no Redis, database or keystore of the test run.
+    own = ("REDIS_URL", "DATABASE_URL", "FLEETDECK_KEYSTORE")
+    env = {key: value for key, value in os.environ.items() if key not in own}
     env.update({"FLEETDECK_VAR_DIR": str(tmp_path / "var"), "PYTHONUNBUFFERED": "1"})
     argv = [sys.executable, "-m", "webapp.run", "--port", str(port), "-n", "2", "--speedup", "4"]
     argv += ["--udp-base", str(udp), "--tcp-base", str(tcp), "--control-port", str(free_port("tcp"))]

@@ -278,16 +278,15 @@ def parse_fleet_args(argv: list[str]) -> argparse.Namespace:
 
 def ground_keystore() -> Path:
     """The bridge's keystore (``FLEETDECK_KEYSTORE``, by default ``keys`` in ``FLEETDECK_VAR_DIR``
-    as webapp/settings.py resolves them), exported so that the bridge reads this very one."""
+    as webapp/settings.py resolves them); :func:`serve` exports it, so the bridge reads this one."""
     var_dir = Path(os.environ.get("FLEETDECK_VAR_DIR") or ROOT / "var")
-    keystore = Path(os.environ.get("FLEETDECK_KEYSTORE") or var_dir / "keys").resolve()
-    os.environ["FLEETDECK_KEYSTORE"] = str(keystore)
-    return keystore
+    return Path(os.environ.get("FLEETDECK_KEYSTORE") or var_dir / "keys").resolve()
 
 
 def serve(args: argparse.Namespace, fleet: PreparedFleet | None, text: str, stop: StopRequest) -> int:
     """Run the ground station's processes and the fleet under one supervisor until ``stop``."""
     apply_defaults()  # inherited by every child
+    os.environ["FLEETDECK_KEYSTORE"] = str(ground_keystore())
     grace_s = fleet.args.grace if fleet is not None else DEFAULT_GRACE_S
     supervisor = Supervisor(grace_s=grace_s, name="fleetdeck")
     url = f"http://{args.host}:{args.port}"
