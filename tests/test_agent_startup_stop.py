@@ -12,7 +12,6 @@ from __future__ import annotations
 import io
 import re
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -21,6 +20,7 @@ from pathlib import Path
 from agent.launch.supervisor import Child, Supervisor
 from tests.isolation import free_port, free_port_base
 from tests.support.keys import agent_key_yaml
+from tests.support.stops import exit_statuses
 
 #: When each agent gets its signal: so long after the start, or after a line of its own that marks a
 #: step of its start-up. All of them run at once, so moments measured from its own lines stay in
@@ -97,14 +97,7 @@ def test_a_stop_at_any_moment_of_start_up_ends_the_agent_cleanly(tmp_path: Path)
         for agent in agents:
             supervisor.start(agent)
         _signal_each_at_its_moment(agents, out, started)
-        deadline = time.monotonic() + STOP_WAIT_S
-        ended: dict[str, int | str] = {}
-        for agent in agents:
-            assert agent.process is not None
-            try:
-                ended[agent.name] = agent.process.wait(max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                ended[agent.name] = "still running"
+        ended = exit_statuses(agents, STOP_WAIT_S)
     finally:
         supervisor.stop_all()  # aborts a hung agent, which prints its stacks into the output
     text = out.getvalue()

@@ -11,12 +11,12 @@ from __future__ import annotations
 import io
 import re
 import signal
-import subprocess
 import sys
 import time
 
 from agent.launch.supervisor import Child, Supervisor
 from tests.isolation import free_port, free_port_base
+from tests.support.stops import exit_statuses
 
 #: (seconds after its start, or None for "after its ready line", signal)
 MOMENTS = (
@@ -45,7 +45,6 @@ def test_a_stop_at_any_moment_of_start_up_ends_the_simulator_cleanly() -> None:
     count = len(MOMENTS)
     udp, tcp = free_port_base(count, 1, "udp"), free_port_base(count, 10, "tcp")
     sims = [_simulator(i, udp, tcp) for i in range(count)]
-    ended: dict[str, int | str] = {}
     try:
         started = time.monotonic()
         for sim in sims:
@@ -66,13 +65,7 @@ def test_a_stop_at_any_moment_of_start_up_ends_the_simulator_cleanly() -> None:
                     sim.process.send_signal(sig)
                     pending.remove((sim, (delay_s, sig)))
             time.sleep(0.005)
-        deadline = time.monotonic() + STOP_WAIT_S
-        for sim in sims:
-            assert sim.process is not None
-            try:
-                ended[sim.name] = sim.process.wait(max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                ended[sim.name] = "still running"
+        ended = exit_statuses(sims, STOP_WAIT_S)
     finally:
         supervisor.stop_all()
     text = out.getvalue()
