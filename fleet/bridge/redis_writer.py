@@ -22,6 +22,7 @@ import logging
 import queue
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -101,6 +102,8 @@ class RedisWriter:
         self._on_state_lost = on_state_lost
         self._queue: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
         self._known: set[str] = set()
+        # Every counter increment Redis has applied: written again as totals if Redis loses them.
+        self._counted: Counter[str] = Counter()
         self._errors = RateLimitedLog(log)
         self._stopping = False
         self._thread = threading.Thread(target=self._run, name="redis-writer", daemon=True)
@@ -219,8 +222,7 @@ class RedisWriter:
         results = self._execute(pipe, len(batch))
         if results is None:
             return
-        if epoch_at is not None and results[epoch_at] is True:
-            self._state_lost()
+        self._applied(others, state_lost=epoch_at is not None and results[epoch_at] is True)
         refused = [index for index, r in enumerate(results) if isinstance(r, Exception)]
         script_refused = script_at in refused
         if refused:
@@ -234,13 +236,34 @@ class RedisWriter:
         if telemetry:
             self._counters.incr("written.telemetry", len(telemetry))
 
+    def _applied(self, others: list[tuple[Any, ...]], state_lost: bool) -> None:
+        """Note the counter increments of a batch Redis ran; ``state_lost``: it found the epoch
+        missing (:meth:`_state_lost`)."""
+        for increments in (op[1] for op in others if op[0] == "hincr"):
+            self._counted.update(increments)
+        if state_lost:
+            self._state_lost()
+
     def _state_lost(self) -> None:
         """Redis restarted empty (or was flushed): every id goes into the fleet set again with its
         next write, and the state's owner writes it all (``on_state_lost``)."""
         self._known.clear()
         self._counters.incr("redis.state_rebuilt")
         log.warning("Redis has lost the live state (restarted empty?): writing it all again")
+        self._restore_counters()
         self._on_state_lost()
+
+    def _restore_counters(self) -> None:
+        """Write this process's counter totals over what the empty Redis has collected since it
+        came back (only increments this writer applied, all of them: nothing counted twice).
+        Counts made by earlier bridge processes are gone with the old Redis."""
+        if not self._counted:
+            return
+        pipe = self._redis.pipeline(transaction=False)
+        pipe.hset(keys.COUNTERS, mapping=dict(self._counted))
+        results = self._execute(pipe, 1)
+        if results is None or isinstance(results[0], Exception):
+            self._errors.log(logging.ERROR, "counters", f"could not write the counters again: {results}")
 
     def _forget(self, drone_id: str) -> None:
         pipe = self._redis.pipeline(transaction=True)  # all or nothing: no half-forgotten drone

@@ -48,6 +48,7 @@ def test_a_redis_restarted_empty_gets_the_live_state_back(
         client.assign_mission("rr02", "m-9")
         before = {d: json.loads(rdb.get(keys.record(d)) or "null") for d in ("rr01", "rr02")}
         assert before["rr02"]["mission"] == "m-9"
+        received = wait_for(lambda: client.counters().get("received.telemetry"), 10, "the counters flushed")
 
         # The drones say nothing from here on: what comes back comes from the bridge's memory.
         server.stop()
@@ -68,6 +69,8 @@ def test_a_redis_restarted_empty_gets_the_live_state_back(
             assert telemetry is not None and telemetry["heading"] == 12.5
             assert stored_json(rdb.get(keys.record(drone_id)))["state"] == before[drone_id]["state"]
         assert wait_for(lambda: client.counters().get("redis.state_rebuilt"), 10, "the counter") >= 1
+        # The counts from before the restart are back, not only those made since.
+        assert client.counters().get("received.telemetry", 0) >= received >= 2
         assert "Redis has lost the live state" in bridge.output()
         assert bridge.proc.poll() is None
 
