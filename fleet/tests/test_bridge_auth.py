@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import secrets
+import time
 from collections.abc import Callable
 
 import redis
@@ -114,6 +115,7 @@ def test_ten_thousand_invented_drones_create_no_fleet_entry_and_real_ones_still_
     before = _counters(rdb)
     attacker = secrets.token_bytes(32)
     batch = 1000
+    started = time.monotonic()
     for start in range(0, 10_000, batch):
         for i in range(start, start + batch):
             drone_id = f"fake{i:05d}"
@@ -129,8 +131,10 @@ def test_ten_thousand_invented_drones_create_no_fleet_entry_and_real_ones_still_
     _register(drone_node, rdb, "auth03")
     assert rdb.smembers(keys.DRONES) == fleet_before | {"auth03"}
     assert record(rdb, "fake00000") is None and record(rdb, "fake09999") is None
+    flood_s = time.monotonic() - started
     output = bridge.output()
-    assert output.count("dropped telemetry message (unknown_key)") <= 3  # a line per few seconds
+    # One line, then at most one per 5 s however long a busy host makes the flood last.
+    assert output.count("dropped telemetry message (unknown_key)") <= 2 + flood_s / 5.0
 
 
 def test_a_drone_admitted_while_the_bridge_runs_is_known_from_its_next_message(
