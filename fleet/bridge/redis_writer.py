@@ -260,7 +260,7 @@ class RedisWriter:
         if not self._counted:
             return
         pipe = self._redis.pipeline(transaction=False)
-        pipe.hset(keys.COUNTERS, mapping=dict(self._counted))
+        pipe.hset(keys.COUNTERS, items=[field for pair in self._counted.items() for field in pair])
         results = self._execute(pipe, 1)
         if results is None or isinstance(results[0], Exception):
             self._errors.log(logging.ERROR, "counters", f"could not write the counters again: {results}")
