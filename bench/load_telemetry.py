@@ -1,8 +1,15 @@
 """Load generator: telemetry of N synthetic drones at 5 Hz on ROS 2 (no agents, no simulator).
 
-One publisher, messages spread evenly over time; each message is a valid telemetry message
-(docs/messages.md) plus ``sentNs``, the wall clock at publish time in ns, so a consumer can measure
-latency. Prints one JSON line with what it published. Not a test.
+Messages spread evenly over time; each is a valid telemetry message (docs/messages.md) plus
+``sentNs``, the wall clock at publish time in ns, so a consumer can measure latency. Prints one
+JSON line with what it published. Not a test.
+
+The drones are shared among ``--writers`` DDS writers (a drone always on the same one, so its
+samples stay in order), each with the agents' telemetry QoS (agent/node.py: reliable, the last
+10 samples of each of its drones). One writer for 1,000 drones with a 10,000-sample history used to
+deliver as little as 15-50 % of 5,000 samples a second on a 2-core host, spending a core inside
+``Publisher.publish`` while its samples waited for acknowledgements; with 20 writers of 50 drones
+each, every writer's history is 500 samples.
 
 It publishes each message already serialized (:func:`cdr_string`, the bytes rclpy makes of a
 ``std_msgs/String``) rather than a ``String`` object: it stands in for 1,000 drones' computers on
@@ -19,6 +26,7 @@ keys are taken from the keystore of ``FLEETDECK_KEYSTORE`` (the bridge's; create
 that have none), so the bridge's cost of verifying them is part of what a benchmark measures.
 
     .venv/bin/python bench/load_telemetry.py -n 1000 --seconds 20 [--rate-hz 5] [--topic /telem]
+        [--writers 20]
 """
 
 from __future__ import annotations
@@ -111,8 +119,15 @@ class CommandResponder:
         self._executor.shutdown()
 
 
-def publish(pub: Any, signers: list[Signer], rate: float, seconds: float) -> tuple[int, int, float, float]:
-    """Publish ``rate * seconds`` messages evenly over time, drone after drone; returns how many were
+#: Samples of each drone a writer keeps for late acknowledgements: what an agent's writer keeps.
+HISTORY_PER_DRONE = 10
+
+
+def publish(
+    pubs: list[Any], signers: list[Signer], rate: float, seconds: float
+) -> tuple[int, int, float, float]:
+    """Publish ``rate * seconds`` messages evenly over time, drone after drone, drone ``i`` on writer
+    ``i % len(pubs)``; returns how many were
     sent, how many the DDS writer refused, how long it took and how far the loop fell behind at
     worst (s). A refused write (``RCLError`` "cannot publish data", seen at 1,000 drones when the
     reliable writer's samples were not acknowledged in time) is counted, said once on stderr, and
@@ -124,6 +139,7 @@ def publish(pub: Any, signers: list[Signer], rate: float, seconds: float) -> tup
     refusal = rclpy_implementation.RCLError
 
     drones = len(signers)
+    writers = [pubs[i % len(pubs)] for i in range(drones)]
     total = int(rate * seconds)
     sent = refused = 0
     started = time.monotonic()
@@ -136,7 +152,7 @@ def publish(pub: Any, signers: list[Signer], rate: float, seconds: float) -> tup
             i = sent % drones
             signer = signers[i]
             try:
-                pub.publish(
+                writers[i].publish(
                     cdr_string(signer.seal("telemetry", message(signer.key.owner, i, sent // drones)))
                 )
             except refusal as exc:
@@ -161,12 +177,15 @@ def main() -> None:
     parser.add_argument("--topic", default="/telem")
     parser.add_argument("--prefix", default="load")
     parser.add_argument("--wait-match-s", type=float, default=30.0)
+    parser.add_argument("--writers", type=int, default=20, help="DDS writers the drones are shared among")
     parser.add_argument("--cmd-topic", help="answer commands on this topic (with --status-topic)")
     parser.add_argument("--status-topic", help="where the answers to commands go")
     parser.add_argument(
         "--linger-s", type=float, default=0.0, help="keep answering commands after publishing"
     )
     args = parser.parse_args()
+    if args.writers < 1:
+        parser.error(f"--writers must be at least 1, not {args.writers}")
     if not os.environ.get("FLEETDECK_KEYSTORE"):
         parser.error("FLEETDECK_KEYSTORE must name the bridge's keystore: the drones sign their messages")
     keystore = Keystore(Path(os.environ["FLEETDECK_KEYSTORE"]))
@@ -178,14 +197,14 @@ def main() -> None:
 
     rclpy.init()
     node = rclpy.create_node(f"load_telemetry_{int(time.time() * 1000) % 100000}")
-    # One writer carries every drone: give it the history of N agents' writers (2 s at 5 Hz).
-    depth = max(1000, int(args.drones * args.rate_hz * 2))
+    writers = max(1, min(args.writers, args.drones))
+    depth = HISTORY_PER_DRONE * -(-args.drones // writers)  # the drones of the busiest writer
     qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST, depth=depth)
-    pub = node.create_publisher(String, args.topic, qos)
+    pubs = [node.create_publisher(String, args.topic, qos) for _ in range(writers)]
     deadline = time.monotonic() + args.wait_match_s
-    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+    while min(p.get_subscription_count() for p in pubs) == 0 and time.monotonic() < deadline:
         time.sleep(0.05)
-    matched = pub.get_subscription_count()
+    matched = min(p.get_subscription_count() for p in pubs)
 
     ids = [f"{args.prefix}{i:04d}" for i in range(args.drones)]
     signers = [Signer(keystore.ensure_drone_key(drone_id)[0]) for drone_id in ids]
@@ -193,11 +212,11 @@ def main() -> None:
     if args.cmd_topic and args.status_topic:
         by_id = {s.key.owner: s for s in signers}
         responder = CommandResponder(node, args.cmd_topic, args.status_topic, by_id)
-    sent, refused, elapsed, late_max = publish(pub, signers, args.drones * args.rate_hz, args.seconds)
+    sent, refused, elapsed, late_max = publish(pubs, signers, args.drones * args.rate_hz, args.seconds)
     # Reliable delivery of the tail: a writer that exits with unacknowledged samples loses them.
     from rclpy.duration import Duration
 
-    acked = pub.wait_for_all_acked(Duration(seconds=30))
+    acked = all([p.wait_for_all_acked(Duration(seconds=30)) for p in pubs])
     result = {
         "drones": args.drones,
         "published": sent,
@@ -205,6 +224,7 @@ def main() -> None:
         "seconds": round(elapsed, 3),
         "rate": round(sent / elapsed, 1),
         "matched": matched,
+        "writers": writers,
         "max_behind_s": round(late_max, 4),
         "all_acked": acked,
     }
