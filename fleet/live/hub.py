@@ -32,9 +32,9 @@ from redis.exceptions import TimeoutError as RedisTimeoutError
 from fleet.bridge import batch as telemetry_batch
 from fleet.bridge import keys
 from fleet.domain.env import redacted
-from fleet.live.coalesce import ClientStream, LiveLimits, drone_entry, snapshot_frames
+from fleet.live.coalesce import ClientStream, LiveLimits
 from fleet.live.codes import CLOSE_TOO_SLOW, CLOSE_UNAVAILABLE
-from fleet.redis_values import text, texts
+from fleet.live.snapshot import read_snapshot
 
 log = logging.getLogger("fleet.live")
 
@@ -216,20 +216,11 @@ class Hub:
     @staticmethod
     async def snapshot(redis: aioredis.Redis, clients: Iterable[LiveClient]) -> list[str]:
         """The parts of ``{"type": "snapshot", "drones": {id: {"record": ..., "telemetry": ...}}}``
-        from Redis (fleet.live.coalesce.snapshot_frames), for ``clients``, whose telemetry not yet
-        flushed it replaces."""
+        from Redis (fleet.live.snapshot), for ``clients``, whose telemetry not yet flushed it
+        replaces."""
         for client in clients:
             client.stream.drop_pending()
-        ids = sorted(text(member) for member in await redis.smembers(keys.DRONES))
-        values: list[str | None] = []
-        if ids:
-            names = [name for drone_id in ids for name in (keys.record(drone_id), keys.telem(drone_id))]
-            values = texts(await redis.mget(names))
-        entries = []
-        for index, drone_id in enumerate(ids):
-            record, telemetry = values[2 * index] or "null", values[2 * index + 1] or "null"
-            entries.append(drone_entry(drone_id, f'{{"record":{record},"telemetry":{telemetry}}}'))
-        return snapshot_frames(entries)
+        return await read_snapshot(redis)
 
     async def _read(self, subscription: _Subscription) -> None:
         """Subscribe and dispatch until cancelled, resubscribing after a failure: a message the
