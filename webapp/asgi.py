@@ -1,6 +1,7 @@
 """ASGI entry point: HTTP goes to Django, websockets to the Channels routes the apps declare, behind
-an Origin check (fleet.live.origin) and the session middleware, with back-pressure from the
-server's socket (fleet.live.flow)."""
+an Origin check (fleet.live.origin) and the session middleware (the consumers read the session's
+user themselves, with its role: fleet.live.auth), with back-pressure from the server's socket
+(fleet.live.flow)."""
 
 from __future__ import annotations
 
@@ -13,8 +14,8 @@ os.environ.setdefault("DJANGO_SETTINGS_MODULE", "webapp.settings")
 # Django must be set up before anything imports models (consumers do), hence this order.
 django_asgi_app = get_asgi_application()
 
-from channels.auth import AuthMiddlewareStack  # noqa: E402
 from channels.routing import ProtocolTypeRouter, URLRouter  # noqa: E402
+from channels.sessions import SessionMiddlewareStack  # noqa: E402
 
 from fleet.live.flow import ServerWriteFlow  # noqa: E402
 from fleet.live.origin import BrowserOriginValidator  # noqa: E402
@@ -26,7 +27,7 @@ application = ProtocolTypeRouter(
         "http": django_asgi_app,
         "websocket": ServerWriteFlow(
             # The stubs' route type (_ExtendedURLPattern) exists only for type checking.
-            BrowserOriginValidator(AuthMiddlewareStack(URLRouter(websocket_urlpatterns)))  # type: ignore[arg-type]
+            BrowserOriginValidator(SessionMiddlewareStack(URLRouter(websocket_urlpatterns)))  # type: ignore[arg-type]
         ),
     }
 )

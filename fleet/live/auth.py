@@ -76,13 +76,14 @@ def _verdict(user: Any, via_token: bool) -> Verdict:
 
 @database_sync_to_async
 def authorise(scope: Mapping[str, Any]) -> Verdict:
-    """At the handshake: the token's user, or the user Channels' AuthMiddleware put in the scope."""
-    key = token_from_scope(scope)
-    return _verdict(user_of_token(key) if key else scope.get("user"), key is not None)
-
-
-@database_sync_to_async
-def reauthorise(scope: Mapping[str, Any]) -> Verdict:
-    """While the socket is open: the same rules, on the token or session as stored now."""
+    """At the handshake and while the socket is open: the token's user, or the session's, as the
+    database holds them now, and the role, in one trip to the database thread. (Channels'
+    AuthMiddleware would load the session's user in a trip of its own before this one, even for a
+    token: on a busy host each trip waits for that one thread behind the HTTP requests, measured
+    20-200 ms before a 1,000-drone snapshot could start.)"""
     key = token_from_scope(scope)
     return _verdict(user_of_token(key) if key else _user_of_session(scope), key is not None)
+
+
+#: While the socket is open the rules are the same, asked again.
+reauthorise = authorise
