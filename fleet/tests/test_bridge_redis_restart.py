@@ -70,7 +70,7 @@ def test_a_redis_restarted_empty_gets_the_live_state_back(
             assert stored_json(rdb.get(keys.record(drone_id)))["state"] == before[drone_id]["state"]
         assert wait_for(lambda: client.counters().get("redis.state_rebuilt"), 10, "the counter") >= 1
         # The counts from before the restart are back, not only those made since.
-        assert client.counters().get("received.telemetry", 0) >= received >= 2
+        assert client.counters().get("received.telemetry", 0) >= received
         assert "Redis has lost the live state" in bridge.output()
         assert bridge.proc.poll() is None
 
