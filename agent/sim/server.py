@@ -111,6 +111,7 @@ class SimVehicle:
             "failed_checks": v.failed_checks(),
             "wind": {"speed_mps": v.wind_speed, "direction_deg": v.wind_direction},
             "task": v.task,
+            "hold_since": v.hold_since,
             "distance_m": k.distance_m,
             "sim_time_s": v.now,
             "time_boot_ms": v.time_boot_ms,

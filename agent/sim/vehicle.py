@@ -78,6 +78,9 @@ class Vehicle:
         self.home_n = self.home_e = 0.0
         self.home_alt = cfg.alt
         self.task = TASK_IDLE
+        #: Sim time and position (lat, lon) where the last hold began: a test measures a stop
+        #: from there, whatever the wall-clock delay of the command that asked for it.
+        self.hold_since: dict[str, float] | None = None
         self.rtl_phase = RTL_CLIMB
         self.rtl_alt = cfg.alt
         #: RTL: keep the heading on the way home (else face home); seconds over home before landing.
@@ -236,6 +239,8 @@ class Vehicle:
     def start_hold(self, brake_accel: float | None = None, brake_delay_s: float = 0.0) -> None:
         """Stop where braking ends and hold (see :meth:`Kinematics.hold_here`), keeping the heading."""
         self.task = TASK_HOLD
+        lat, lon = self.position()
+        self.hold_since = {"sim_time_s": self.now, "lat": lat, "lon": lon}
         self.kin.hold_here(brake_accel, brake_delay_s)
 
     def start_goto(

@@ -113,23 +113,25 @@ def take_off(fc: FlightController, alt_m: float = 10.0) -> VehicleState:
 class Stop:
     """What the vehicle did after a stop was asked for, along its direction of travel (east)."""
 
+    #: From the true position sampled just before the stop was sent to where it stood still.
     travelled_m: float
     farthest_m: float
     heading_change_deg: float
     #: The true state once it stood still.
     end: dict
+    #: From where the simulated firmware began to hold (its ``hold_since``) to where it stood
+    #: still: the braking itself, without the wall-clock delay of the command on a busy host.
+    #: None when the firmware never began a hold after the stop was asked for.
+    braked_m: float | None
 
     @property
     def flew_back_m(self) -> float:
         return self.farthest_m - self.travelled_m
 
 
-def east_of(sim: Simulator, start: dict) -> float:
-    """Metres east of ``start`` (a true state) the vehicle is now."""
-    truth = sim.truth()
-    return (
-        (truth["lon"] - start["lon"]) * math.radians(1) * 6_371_000.0 * math.cos(math.radians(start["lat"]))
-    )
+def east_between(start: dict, end: dict) -> float:
+    """Metres east of ``start`` ``end`` is (each with ``lat`` and ``lon``)."""
+    return (end["lon"] - start["lon"]) * math.radians(1) * 6_371_000.0 * math.cos(math.radians(start["lat"]))
 
 
 def stop_at_speed(
@@ -146,13 +148,17 @@ def stop_at_speed(
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         truth = sim.truth()
-        east = east_of(sim, at)
+        east = east_between(at, truth)
         farthest = max(farthest, east)
         worst_heading = max(worst_heading, heading_error(truth["heading"], at["heading"]))
         if truth["ground_speed"] < 0.05:
             quiet_since = quiet_since or truth["sim_time_s"]
             if truth["sim_time_s"] - quiet_since > 2.0:
-                return Stop(east, farthest, worst_heading, truth)
+                held = truth["hold_since"]
+                braked = None
+                if held is not None and held["sim_time_s"] >= at["sim_time_s"]:
+                    braked = east_between(held, truth)
+                return Stop(east, farthest, worst_heading, truth, braked)
         else:
             quiet_since = None
         time.sleep(0.02)

@@ -1,10 +1,9 @@
 """Stopping from speed on both firmwares: a cancel (hold) during a goto, and stop_offboard.
 
-Measured against the simulator's ground truth: how far the vehicle travels after the stop was asked
-for, how much its heading changes, and whether it comes back towards where the stop was asked for
-(a stop aimed at a point it cannot brake in time for overshoots and flies back). The simulator runs
-at a low speed-up here so that the wall-clock delay between sampling the truth and the stop
-command arriving is worth little distance.
+Measured against the simulator's ground truth: how far the vehicle travels from where its firmware
+began the stop (the simulator records it, so the wall-clock delay of the command on a busy host
+does not count), how much its heading changes, and whether it comes back towards where the stop
+was asked for (a stop aimed at a point it cannot brake in time for overshoots and flies back).
 """
 
 from __future__ import annotations
@@ -25,10 +24,11 @@ from agent.mavlink.vehicle import GlobalPosition
 
 pytestmark = pytest.mark.timeout(180)
 
-SPEEDUP = 2.0
+SPEEDUP = 4.0
 SPEED_MPS = 5.0
-#: Distance the truth sample before the stop command may lag it (0.25 s of wall time at 5 m/s, 2x).
-LATENCY_M = 2.5
+#: How far the braking may exceed its ideal distance: the simulator's steps and the last metres
+#: of its position controller settling.
+BRAKING_TOLERANCE_M = 0.5
 #: Braking distance at 5 m/s of each firmware's stop: PX4's navigator pause, v²/2a at MPC_ACC_HOR
 #: 3 m/s² plus its 0.6 s delay phase (7.2 m); ArduPilot's BRAKE at 7.5 m/s² (1.7 m).
 BRAKING_M = {"px4": 25 / 6 + 0.6 * 5, "ardupilot": 25 / 15}
@@ -43,7 +43,8 @@ def airborne(fly, autopilot: str) -> tuple[Simulator, FlightController]:
 
 
 def assert_stopped_safely(autopilot: str, stop: Stop) -> None:
-    assert stop.travelled_m <= BRAKING_M[autopilot] + LATENCY_M, stop
+    assert stop.braked_m is not None, stop  # the firmware was told to stop and began to
+    assert stop.braked_m <= BRAKING_M[autopilot] + BRAKING_TOLERANCE_M, stop
     assert stop.flew_back_m < 0.5, stop
     assert stop.heading_change_deg < 3.0, stop
 
