@@ -1,4 +1,5 @@
-"""Fixtures of the engine's tests: a fleet that flies (module-wide, reset before each test), the
+"""Fixtures of the engine's tests: a fleet that flies (module-wide, reset before each test; a
+module's DRONES and SPEEDUP say how many vehicles and how fast), the
 bridge's mission-end requests delivered to missions, and (``bare_fleet``) a fleet client on a Redis
 with no bridge for missions that never touch a drone."""
 
@@ -8,7 +9,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from missions.engine.tests.flying import FlyingFleet
+from missions.engine.tests.flying import SPEEDUP, FlyingFleet
 from missions.engine.tests.support import EndRequests, bare_fleet
 
 __all__ = ["bare_fleet"]
@@ -25,8 +26,8 @@ def _db(redis_url: str, index: int) -> str:
 def flying(
     redis_url: str, tmp_path_factory: pytest.TempPathFactory, request: pytest.FixtureRequest
 ) -> Iterator[FlyingFleet]:
-    count = getattr(request.module, "DRONES", 3)
-    fleet = FlyingFleet(_db(redis_url, FLYING_DB), tmp_path_factory.mktemp("flying"), count)
+    count, speedup = getattr(request.module, "DRONES", 3), getattr(request.module, "SPEEDUP", SPEEDUP)
+    fleet = FlyingFleet(_db(redis_url, FLYING_DB), tmp_path_factory.mktemp("flying"), count, speedup)
     yield fleet
     fleet.stop()
 

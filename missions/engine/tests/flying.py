@@ -31,7 +31,8 @@ from tests.ros_probe import wait_until
 from tests.support.fleet import Agent, ManagedProcess, Simulator
 from tests.support.keys import agent_key_config
 
-SPEEDUP = 4.0
+#: How much faster than real time the vehicles fly, unless a test module sets its own SPEEDUP.
+SPEEDUP = 8.0
 SPACING_M = 40.0
 DRONE_TIMEOUT_MS = 4000
 BRIDGE_ENV = {
@@ -51,8 +52,9 @@ def spawn(index: int) -> tuple[float, float]:
 
 
 class FlyingFleet:
-    def __init__(self, redis_url: str, tmp: Path, count: int):
+    def __init__(self, redis_url: str, tmp: Path, count: int, speedup: float = SPEEDUP):
         self.redis_url = redis_url
+        self.speedup = speedup
         self.redis = redis.Redis.from_url(redis_url, decode_responses=True)
         self.redis.flushdb()
         self.topics = unique_topics()
@@ -71,7 +73,7 @@ class FlyingFleet:
                 config = tmp / f"sim-{drone_id}.yml"
                 vehicle = {"coords": {"lat": lat, "lon": lon}, "battery": {"reset_after_landing": True}}
                 config.write_text(yaml.safe_dump([{"simulator": vehicle}]))
-                sim = Simulator(["px4"], speedup=SPEEDUP, seed=index + 1, config=config)
+                sim = Simulator(["px4"], speedup=self.speedup, seed=index + 1, config=config)
                 self.sims.append(sim)
                 self.agents.append(Agent(drone_id, self._agent_config(sim), tmp))
             self.client = FleetClient(redis_url, settings=FleetSettings(drone_timeout_ms=DRONE_TIMEOUT_MS))

@@ -1,6 +1,7 @@
 """The example missions (missions/examples/) run end to end through ``run_mission`` on the real
-stack (bridge, agents, simulated PX4 vehicles at 4x), and each outcome is checked on the telemetry
-the ground recorded for the mission (the bridge's history, one row per message here).
+stack (bridge, agents, simulated PX4 vehicles at 4x: at 8x the fire trace's readings lie too far
+apart for its contour, and the lazy replacement misses a waypoint), and each outcome is checked
+on the telemetry the ground recorded for the mission (the bridge's history, one row per message).
 
 Tolerances: a command ends when the agent sees its target within 0.5 m (``acceptanceRadius``), and
 the drone then hovers there for at least one telemetry period before its next command is sent, so
@@ -26,6 +27,7 @@ from missions.examples import names, source
 from tests.support.present import present
 
 DRONES = 2
+SPEEDUP = 4.0
 SUCCESS = (MissionStatus.FINISHED, Cause.SUCCESS)
 #: How close a recorded message comes to a waypoint the drone stopped at (the module's docstring).
 WAYPOINT_M = 1.5
@@ -116,11 +118,12 @@ def test_every_example_compiles_under_the_sandbox_policy() -> None:
 
 
 def test_mapping_flies_its_sweep_through_every_waypoint(fleet: FlyingFleet) -> None:
-    mission, _ = fly(fleet, "mapping")  # 100 m across, 80 m ahead, 2 stops per leg, 4 steps: 5 legs
+    # 40 m across, 20 m ahead, 2 stops per leg, 4 steps: 5 legs (the example's own area is 100 x 80 m)
+    mission, _ = fly(fleet, "mapping", WIDTH="40 * m", LENGTH="20 * m")
     (drone_id, track), *others = tracks(fleet, mission).items()
     assert not others
     origin, heading = started(track), track[0]["heading"]
-    assert_passes(track, origin, heading, sweep(100, 80, 2, 4))
+    assert_passes(track, origin, heading, sweep(40, 20, 2, 4))
     assert [t for t in mission.recorder.texts("main") if t.startswith("leg")] == [
         f"leg {n} of 5 by {drone_id}" for n in range(1, 6)
     ]
