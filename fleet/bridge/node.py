@@ -3,28 +3,32 @@
 The callbacks run on the EventsExecutor thread and do nothing but hand the serialized payload
 (``raw=True``: no ``String`` object is built; fleet/bridge/cdr.py reads it) to the ingest queue,
 so the DDS history (``KEEP_LAST`` with a depth of one second of the target rate) never fills
-behind slow work. Messages DDS loses anyway are reported by the ``message_lost`` event and counted.
+behind slow work.
+
+The subscriptions have no ``message_lost`` event handler, on purpose: with rmw_fastrtps 9.3 taking
+that event deadlocks the bridge under load. The executor's ``take_event`` holds the event's mutex
+and waits for the DataReader's; a DDS receive thread that finds samples lost holds the DataReader's
+and waits for the event's (an AB-BA inversion, ros2/rmw_fastrtps#890), and ``take_event`` keeps the
+GIL meanwhile, so every thread of the bridge stops for good: no telemetry, no commands, no
+heartbeat. Seen at 1,000 drones on a busy host (bench/bench_frontend.py: the page's telemetry
+stopped a few seconds in), within a second of the first lost sample. Samples DDS loses are
+therefore not counted by the bridge; ``fleet/tests/test_bridge_node.py`` keeps the handler out.
 """
 
 from __future__ import annotations
 
 import json
-import logging
 import os
 from typing import Any
 
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from agent.protocol import codec
 from agent.protocol.signing import Signer
-from fleet.bridge.counters import Counters, RateLimitedLog
 from fleet.bridge.ingest import Ingest
 from fleet.domain.settings import FleetSettings
-
-log = logging.getLogger("fleet.bridge.node")
 
 
 def _qos(depth: int) -> QoSProfile:
@@ -36,7 +40,6 @@ class BridgeNode(Node):
         self,
         settings: FleetSettings,
         ingest: Ingest,
-        counters: Counters,
         heartbeat_signers: list[Signer],
         *,
         telemetry_depth: int,
@@ -44,9 +47,7 @@ class BridgeNode(Node):
         context: Any = None,
     ):
         super().__init__(settings.node_name, context=context)
-        self._counters = counters
         self._heartbeat_signers = heartbeat_signers
-        self._lost_log = RateLimitedLog(log)
         self._cmd_pub = self.create_publisher(String, settings.cmd_topic, _qos(100))
         # The agents' heartbeat subscription is reliable (depth 10); a reliable writer matches it.
         self._heartbeat_pub = self.create_publisher(String, settings.heartbeat_topic, _qos(10))
@@ -55,14 +56,7 @@ class BridgeNode(Node):
             ("status", settings.status_topic, status_depth),
             ("sensor", settings.sensors_topic, status_depth),
         ):
-            self.create_subscription(
-                String,
-                topic,
-                self._callback(ingest, kind),
-                _qos(depth),
-                event_callbacks=SubscriptionEventCallbacks(message_lost=self._lost_callback(kind)),
-                raw=True,
-            )
+            self.create_subscription(String, topic, self._callback(ingest, kind), _qos(depth), raw=True)
         self._source = f"{settings.node_name}:{os.getpid()}"
 
     @staticmethod
@@ -73,15 +67,6 @@ class BridgeNode(Node):
             submit(kind, payload)
 
         return on_message
-
-    def _lost_callback(self, kind: str) -> Any:
-        def on_lost(info: Any) -> None:
-            lost = int(getattr(info, "total_count_change", 0) or 1)
-            self._counters.incr(f"dropped.{kind}.dds_lost", lost)
-            total = getattr(info, "total_count", "?")
-            self._lost_log.log(logging.ERROR, kind, f"DDS lost {lost} {kind} messages (total {total})")
-
-        return on_lost
 
     def publish_command(self, payload: str) -> None:
         """Publish a command already sealed for its drone (fleet/bridge/auth.py)."""

@@ -124,7 +124,6 @@ class Bridge:
         self.node = BridgeNode(
             fleet,
             self.ingest,
-            self.counters,
             auth.heartbeat_signers,
             telemetry_depth=cfg.telemetry_depth,
             status_depth=cfg.status_depth,
