@@ -61,6 +61,13 @@ MAX_WAITED = 10_000
 _DRONE_ID = re.compile(schemas.DRONE_ID_PATTERN)
 #: How often the keystore is checked for rotated or revoked drone keys.
 KEY_REFRESH_S = 5.0
+#: Telemetry that waited longer than this in the queue is dropped (counted as ``late``) before any
+#: work is spent on it. A bridge short of CPU (1,000 drones at 5 Hz beside a browser on 2 cores)
+#: otherwise fell further behind every second, until every message it reached was older than the
+#: 30 s freshness window and dropped as ``stale`` after its signature was checked: the live view
+#: received nothing at all while the bridge ran flat out. Shedding the late ones keeps what it
+#: does handle recent; the drones' next samples replace what is lost.
+TELEMETRY_MAX_WAIT_MS = 2_000
 
 
 def _command_name(message: Any) -> tuple[str, str] | None:
@@ -104,6 +111,7 @@ class Ingest:
         publish_command: Callable[[str], None],
         history_interval_ms: int = 1000,
         max_backlog: int = 200_000,
+        telemetry_max_wait_ms: int = TELEMETRY_MAX_WAIT_MS,
     ):
         self.updater = updater
         self._redis = redis_writer
@@ -115,6 +123,7 @@ class Ingest:
         self._publish_command = publish_command
         self._history_interval = history_interval_ms
         self._max_backlog = max_backlog
+        self._telemetry_max_wait_ms = telemetry_max_wait_ms
         self._queue: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
         #: Commands, mission requests and the drones' statuses: handled before the next queued
         #: message, so that an operator's command never waits behind a backlog of telemetry, nor
@@ -251,6 +260,10 @@ class Ingest:
             return None
 
     def _on_telemetry(self, payload: bytes, received_ms: int) -> None:
+        waited_ms = time.time_ns() // 1_000_000 - received_ms
+        if waited_ms > self._telemetry_max_wait_ms:
+            self._drop("telemetry", "late", f"waited {waited_ms} ms in the bridge's queue")
+            return
         decoded = self._decode("telemetry", payload)
         if decoded is None:
             return

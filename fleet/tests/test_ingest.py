@@ -129,3 +129,17 @@ def test_past_the_limit_the_oldest_waited_command_is_forgotten_and_counted(monke
     ingest.stop()
     assert len(published) == 3  # every command is still sent
     assert counters.totals().get("dropped.command.wait_forgotten") == 1
+
+
+def test_telemetry_that_waited_too_long_in_the_queue_is_dropped_unread_and_counted() -> None:
+    """A bridge behind its input sheds telemetry older than the limit before checking its
+    signature, so that what it does handle stays recent (and a fresh sample still goes through)."""
+    counters = Counters()
+    ingest = _ingest(counters, telemetry_max_wait_ms=1000)
+    now_ms = codec.now_ms()
+    ingest._handle(("telemetry", _payload(messages.telemetry("d1")), now_ms - 5000))
+    assert counters.totals().get("dropped.telemetry.late") == 1
+    assert ingest._redis.backlog() == 0, "nothing of the late sample was written"
+    ingest._handle(("telemetry", _payload(messages.telemetry("d1")), codec.now_ms()))
+    assert counters.totals().get("dropped.telemetry.late") == 1
+    assert ingest._redis.backlog() > 0, "the fresh sample was written"
