@@ -103,6 +103,8 @@ def test_a_client_that_stops_reading_loses_counted_telemetry_and_does_not_hold_u
         FLEETDECK_WS_MAX_RATE_HZ=str(RATE_HZ),
         FLEETDECK_WS_MIN_GAP_MS="0",
         FLEETDECK_WS_MAX_BACKLOG="5",
+        # Read at the end, however long the rounds took on this host: not disconnected before.
+        FLEETDECK_WS_SEND_STALL_S="3600",
     )
     stalled = reader = None
     pub = redis.Redis.from_url(redis_url)
@@ -135,5 +137,50 @@ def test_a_client_that_stops_reading_loses_counted_telemetry_and_does_not_hold_u
             stalled.close()
         if reader is not None:
             reader.close()
+        pub.close()
+        web.stop()
+
+
+def _ended(sock: socket.socket, timeout_s: float) -> bool:
+    """Read (and discard) until the server ends the connection; False if it is still open after
+    ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    sock.settimeout(0.5)
+    while time.monotonic() < deadline:
+        try:
+            if not sock.recv(1 << 20):
+                return True
+        except TimeoutError:
+            continue
+        except ConnectionResetError:
+            return True
+    return False
+
+
+def test_a_client_that_reads_nothing_for_longer_than_the_bound_is_disconnected(
+    redis_url: str, tmp_path: Path
+) -> None:
+    """Its sender waits on daphne's full buffer and would wait for ever, telling it nothing (a
+    ``dropped`` notice waits behind the same sender): after ``FLEETDECK_WS_SEND_STALL_S`` the server
+    closes the socket. Rounds are published until the client's buffers are surely full (more than
+    the kernel's socket buffers hold); the client reads only after that, so how fast the host is
+    changes only how long the test takes."""
+    web, token = web_with_user(
+        redis_url, tmp_path, "stalled", "viewer", FLEETDECK_WS_MIN_GAP_MS="0", FLEETDECK_WS_SEND_STALL_S="1"
+    )
+    stalled = None
+    pub = redis.Redis.from_url(redis_url)
+    try:
+        stalled = _stalled_client(web.port, token)
+        drones = [f"st{uuid.uuid4().hex[:6]}{i:03d}" for i in range(DRONES)]
+        started = time.monotonic()
+        for seq in range(ROUNDS):
+            pub.publish(keys.TELEMETRY_BATCH, batch.encode([(d, _telemetry(d, seq)) for d in drones]))
+            time.sleep(GAP_S)
+        time.sleep(max(0.0, started + 3 - time.monotonic()))  # the bound has passed, whatever the host
+        assert _ended(stalled, 30), "the server kept a client that read nothing connected"
+    finally:
+        if stalled is not None:
+            stalled.close()
         pub.close()
         web.stop()

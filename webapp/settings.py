@@ -200,6 +200,10 @@ FLEETDECK_WS_MAX_RATE_HZ = env_float("FLEETDECK_WS_MAX_RATE_HZ", 10.0, minimum=0
 FLEETDECK_WS_MIN_GAP_MS = env_float("FLEETDECK_WS_MIN_GAP_MS", 20.0, minimum=0.0, maximum=10_000.0)
 FLEETDECK_WS_MAX_BACKLOG = env_int("FLEETDECK_WS_MAX_BACKLOG", 50, minimum=1)
 FLEETDECK_WS_MAX_EVENTS = env_int("FLEETDECK_WS_MAX_EVENTS", 10_000, minimum=1)
+# A client whose next frame the server has not taken for this long (its buffer for the client full:
+# the client reads nothing) is disconnected with 4008, so that it reconnects instead of staying
+# connected and blind: while its sender waits it is told nothing, not even what it loses.
+FLEETDECK_WS_SEND_STALL_S = env_float("FLEETDECK_WS_SEND_STALL_S", 10.0, minimum=0.1, maximum=3600.0)
 # How often an open websocket's access is checked again (fleet/live/auth.py: reauthorise): at most
 # this long does a revoked token, deactivated user or withdrawn role keep the live stream.
 FLEETDECK_WS_AUTH_RECHECK_S = env_float("FLEETDECK_WS_AUTH_RECHECK_S", 30.0, minimum=0.1, maximum=3600.0)

@@ -19,7 +19,9 @@ server's socket buffer for the client has room: fleet/live/flow.py); when a slow
 ``max_backlog`` telemetry frames pile up, the oldest is dropped, its samples counted and the client
 told with ``{"type": "dropped", "count": n, "total": N}`` before its next telemetry frame. Events
 are never dropped: a client that lets ``max_events`` of them pile up is :attr:`overflowed` and
-must be disconnected (it reloads the fleet on reconnecting).
+must be disconnected (it reloads the fleet on reconnecting). A client whose sender waits longer than
+``send_stall_s`` for one frame is disconnected too (fleet/live/hub.py): the notices wait in the same
+outbox, so a sender that never resumes would leave it connected, uninformed and blind.
 
 A client gets nothing but its snapshot first: telemetry waits (coalesced as usual) until
 :meth:`ClientStream.offer_snapshot`, which puts the snapshot ahead of any event that arrived while it
@@ -62,6 +64,9 @@ class LiveLimits:
     min_gap_s: float = 0.02
     max_backlog: int = 50
     max_events: int = 10_000
+    #: Seconds one frame may take to be handed to the server before the client is disconnected:
+    #: while its sender waits, the client is told nothing (not even that telemetry is dropped).
+    send_stall_s: float = 10.0
 
     def __post_init__(self) -> None:
         if not self.max_rate_hz > 0:
@@ -72,6 +77,8 @@ class LiveLimits:
             raise ValueError(f"max_backlog must be at least 1, not {self.max_backlog!r}")
         if self.max_events < 1:
             raise ValueError(f"max_events must be at least 1, not {self.max_events!r}")
+        if not self.send_stall_s > 0:
+            raise ValueError(f"send_stall_s must be positive, not {self.send_stall_s!r}")
 
 
 @dataclass(slots=True)

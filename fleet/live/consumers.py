@@ -9,7 +9,8 @@ Frames sent to the client (JSON text):
   in order, every event waiting when the frame is sent;
 - ``{"type": "dropped", "count": n, "total": N}``: telemetry samples lost because this client was slow;
 - ``{"type": "live", "ok": false|true}``: the ground lost / regained its Redis subscription.
-Close codes: 4401 not authenticated, 4403 no viewer role, 4008 too slow (events piled up), 4011 Redis
+Close codes: 4401 not authenticated, 4403 no viewer role, 4008 too slow (events piled up, or a frame
+not taken for ``FLEETDECK_WS_SEND_STALL_S``), 4011 Redis
 unavailable or a frame the server could not send. 4401 and 4403 also come later, when a check every
 ``FLEETDECK_WS_AUTH_RECHECK_S`` finds the token deleted, the user deactivated or logged out, or the
 role withdrawn. The client sends nothing; whatever it sends is ignored.
@@ -40,6 +41,7 @@ def live_limits() -> LiveLimits:
         min_gap_s=settings.FLEETDECK_WS_MIN_GAP_MS / 1000.0,
         max_backlog=settings.FLEETDECK_WS_MAX_BACKLOG,
         max_events=settings.FLEETDECK_WS_MAX_EVENTS,
+        send_stall_s=settings.FLEETDECK_WS_SEND_STALL_S,
     )
 
 

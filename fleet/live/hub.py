@@ -7,8 +7,9 @@ to ``fd:telem-batch`` (all telemetry of one bridge pipeline in one message: flee
 and ``fd:events`` (docs/ground-contract.md) and hands every message to each
 client's :class:`~fleet.live.coalesce.ClientStream`, which never blocks. Each client has its own
 sender task, so a client whose socket is slow only delays itself; a send that fails (a frame the
-server refuses, say) closes that client's socket with 4011 and a log line, never leaves it open
-and silent.
+server refuses, say) closes that client's socket with 4011 and a log line, and a send that waits
+longer than ``send_stall_s`` (the server's buffer for a client that reads nothing) with 4008: a
+client is never left open and silent.
 
 If the Redis subscription breaks, messages published meanwhile are lost to the websocket: every
 client is told (``{"type": "live", "ok": false}``, then ``ok: true`` with a fresh snapshot when the
@@ -126,7 +127,16 @@ class LiveClient:
                 await self._wake.wait()
                 continue
             try:
-                await self._send(text)
+                await asyncio.wait_for(self._send(text), self.hub.limits.send_stall_s)
+            except TimeoutError:
+                log.warning(
+                    "websocket client took no frame for %g s (%d frames waiting): disconnecting it",
+                    self.hub.limits.send_stall_s,
+                    self.stream.backlog(),
+                )
+                self.close()  # this task ends here
+                self._close_socket(CLOSE_TOO_SLOW)
+                return
             except Exception:
                 log.exception(
                     "could not send a %d-character frame to a websocket client: closing it", len(text)

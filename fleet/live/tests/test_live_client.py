@@ -77,3 +77,47 @@ def test_a_frame_that_cannot_be_sent_closes_the_socket_with_4011_and_a_log_line(
     with caplog.at_level(logging.ERROR, logger="fleet.live"):
         assert asyncio.run(scenario()) == [4011]
     assert "could not send" in caplog.text and "payload limit" in caplog.text
+
+
+def test_a_sender_stuck_longer_than_the_bound_closes_the_socket_with_4008_and_a_log_line(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """The server stops taking frames (its buffer for a client that reads nothing stays full, so
+    the send never returns): the client's telemetry piles up and is dropped, and the ``dropped``
+    notice waits behind the same send. After ``send_stall_s`` the socket is closed with 4008, so the
+    page reconnects instead of staying connected and blind. The send never returns here, so how
+    fast the host is changes only when the close comes, never whether."""
+
+    async def scenario() -> tuple[list[int], int]:
+        loop = asyncio.get_running_loop()
+        hub = Hub("redis://unused", LiveLimits(min_gap_s=0.0, max_backlog=2, send_stall_s=0.2), loop)
+        codes: list[int] = []
+        closed = asyncio.Event()
+        taken = 0
+
+        async def send(text: str) -> None:
+            nonlocal taken
+            taken += 1
+            if taken > 1:  # the snapshot goes; then the server's buffer is full for good
+                await asyncio.Event().wait()
+
+        def close_socket(code: int) -> None:
+            codes.append(code)
+            closed.set()
+
+        client = LiveClient(hub, send, close_socket)
+        try:
+            client.snapshot(snapshot_frames([]))
+            for seq in range(20):
+                client.telemetry(f"d{seq}", json.dumps({"seq": seq}))
+                await asyncio.sleep(0.001)
+            await asyncio.wait_for(closed.wait(), 30)
+        finally:
+            client.close()
+        return codes, client.stream.dropped_total
+
+    with caplog.at_level(logging.WARNING, logger="fleet.live"):
+        codes, dropped = asyncio.run(scenario())
+    assert codes == [4008]
+    assert dropped > 0  # what it lost meanwhile was counted, if never announced: hence the close
+    assert "took no frame for 0.2 s" in caplog.text
