@@ -56,6 +56,7 @@ from common import (
     wake_up_lateness,
 )
 
+from fleet.bridge import keys
 from tests.support.browser import chromium, log_in
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -313,7 +314,12 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
             page.evaluate(f"() => window.fleetdeck.select('{PREFIX}0000')")
             page.evaluate(COUNT_SAMPLES_JS)
             page.wait_for_timeout(2000)  # the panel's first sensor poll and chart
+            counted_before = bridge_telemetry_counts(client)
             got, samples, top = measure(browser, context, page, n, args)
+            bridge_counts = {
+                name: round((count - counted_before.get(name, 0)) / got["elapsed"])
+                for name, count in bridge_telemetry_counts(client).items()
+            }
             context.close()
     finally:
         gen.terminate()
@@ -331,6 +337,7 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
         "draw_ms_p50": round(percentile(got["drawTimes"], 0.5), 2),
         "draw_ms_p95": round(percentile(got["drawTimes"], 0.95), 2),
         "samples_per_s": round(samples / got["elapsed"], 0),
+        "bridge_telemetry_per_s": bridge_counts,
         "expected_samples_per_s": n * args.rate_hz,
         "dropped_samples": got["dropped"],
         "drones_drawn": got["drawnDrones"],
@@ -346,6 +353,13 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
     }
 
 
+def bridge_telemetry_counts(client: redis.Redis) -> dict[str, int]:
+    """The bridge's telemetry counters (``fd:bridge:counters``: received, written, dropped by
+    reason), to tell where samples the page did not get were lost."""
+    counters = client.hgetall(keys.COUNTERS)
+    return {name: int(value) for name, value in counters.items() if "telemetry" in name}
+
+
 def summary(row: dict[str, Any]) -> str:
     return (
         f"{row['drones']} drones at {row['rate_hz']:g} Hz: {row['fps']} fps (frame p95 "
@@ -354,7 +368,8 @@ def summary(row: dict[str, Any]) -> str:
         f"{row['expected_samples_per_s']:.0f} samples/s received, {row['dropped_samples']} dropped; "
         f"first drone drawn {row['first_drone_drawn_ms_median']:.0f} ms (max "
         f"{row['first_drone_drawn_ms_max']:.0f} ms over {row['loads']} loads); "
-        f"1 ms sleep late p99 {row['sleep_1ms_late_p99_ms']} ms{short_of_telemetry(row)}"
+        f"1 ms sleep late p99 {row['sleep_1ms_late_p99_ms']} ms; bridge, telemetry a second: "
+        f"{row['bridge_telemetry_per_s']}{short_of_telemetry(row)}"
     )
 
 
