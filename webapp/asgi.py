@@ -1,7 +1,7 @@
 """ASGI entry point: HTTP goes to Django, websockets to the Channels routes the apps declare, behind
 an Origin check (fleet.live.origin) and the session middleware (the consumers read the session's
 user themselves, with its role: fleet.live.auth), with back-pressure from the server's socket
-(fleet.live.flow)."""
+(fleet.live.flow). daphne's own error answers are JSON (webapp.daphne_errors)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,10 @@ from channels.sessions import SessionMiddlewareStack  # noqa: E402
 from fleet.live.flow import ServerWriteFlow  # noqa: E402
 from fleet.live.origin import BrowserOriginValidator  # noqa: E402
 from fleet.runtime import calm_gc  # noqa: E402
+from webapp import daphne_errors  # noqa: E402
 from webapp.routing import websocket_urlpatterns  # noqa: E402
+
+daphne_errors.install()
 
 application = ProtocolTypeRouter(
     {

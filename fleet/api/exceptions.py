@@ -187,9 +187,15 @@ _DJANGO_ERROR_CODES = {
 }
 
 
+def error_code(status_code: int) -> str:
+    """The ``code`` of an error answered outside the API's views: DRF's name where it has one,
+    else the status's phrase (``service_unavailable``)."""
+    return _DJANGO_ERROR_CODES.get(status_code) or HTTPStatus(status_code).phrase.lower().replace(" ", "_")
+
+
 def django_error_body(request: HttpRequest, status_code: int) -> dict[str, str]:
     """``{code, detail}`` for an error page Django made for an API path (no DRF view answered)."""
-    code = _DJANGO_ERROR_CODES.get(status_code) or HTTPStatus(status_code).phrase.lower().replace(" ", "_")
+    code = error_code(status_code)
     if status_code == 404 and getattr(request, "resolver_match", None) is None:
         path = request.path_info if len(request.path_info) <= 100 else f"{request.path_info[:100]}..."
         detail = f"no API endpoint matches {request.method} {path!r} (drone ids match {DRONE_ID_CHARS})"
