@@ -1,7 +1,7 @@
 """The example missions (missions/examples/) run end to end through ``run_mission`` on the real
 stack (bridge, agents, simulated PX4 vehicles at 4x: at 8x the fire trace's readings lie too far
-apart for its contour, and the lazy replacement misses a waypoint), and each outcome is checked
-on the telemetry the ground recorded for the mission (the bridge's history, one row per message).
+apart for its contour), and each outcome is checked on the telemetry the ground recorded for the
+mission (the bridge's history, one row per message here).
 
 Tolerances: a command ends when the agent sees its target within 0.5 m (``acceptanceRadius``), and
 the drone then hovers there for at least one telemetry period before its next command is sent, so
@@ -87,8 +87,10 @@ def assert_passes(
         north = forward * math.cos(h) - right * math.sin(h)
         east = forward * math.sin(h) + right * math.cos(h)
         gaps = [math.hypot(n - north, e - east) for n, e in positions]
-        index = min(range(last + 1, len(gaps)), key=gaps.__getitem__)
-        assert gaps[index] <= WAYPOINT_M, (right, forward, gaps[index])
+        # The first pass after the last waypoint's: the nearest message overall could be a later
+        # flight past the point (a replaced drone on its way home), which would hide what follows.
+        index = next((i for i in range(last + 1, len(gaps)) if gaps[i] <= WAYPOINT_M), None)
+        assert index is not None, (right, forward, min(gaps[last + 1 :], default=None))
         last = index
 
 
