@@ -61,3 +61,34 @@ def test_a_model_without_its_migration_fails_naming_the_model_and_the_fix(tmp_pa
     assert not (tmp_path / "drift_app" / "migrations" / "0001_initial.py").exists(), (
         "--dry-run writes nothing"
     )
+
+
+def _xdist_options(workers: str | None) -> subprocess.CompletedProcess[str]:
+    env = {k: v for k, v in os.environ.items() if k != "FLEETDECK_TEST_WORKERS"}
+    if workers is not None:
+        env["FLEETDECK_TEST_WORKERS"] = workers
+    return subprocess.run(
+        ["bash", "-c", "source ./fleetdeck && xdist_options"],
+        cwd=ROOT,
+        env=env,
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+
+
+def test_the_tests_run_in_a_process_per_core_at_most_four_unless_told() -> None:
+    cores = min(len(os.sched_getaffinity(0)), 4)
+    default = _xdist_options(None)
+    assert default.returncode == 0, default.stderr
+    assert default.stdout.split() == ([] if cores == 1 else ["-n", str(cores), "--dist", "loadscope"])
+    assert _xdist_options("3").stdout.split() == ["-n", "3", "--dist", "loadscope"]
+    serial = _xdist_options("1")
+    assert (serial.returncode, serial.stdout) == (0, "")
+
+
+def test_a_number_of_workers_that_is_not_one_is_refused_naming_it() -> None:
+    done = _xdist_options("two")
+    assert done.returncode == 2
+    assert "FLEETDECK_TEST_WORKERS=two is not a number of processes" in done.stderr
