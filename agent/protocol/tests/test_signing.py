@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from agent.protocol.keystore import new_ed25519_key, new_hmac_key
-from agent.protocol.signing import MAX_STREAMS_PER_KEY, Refused, Signer, Verifier
+from agent.protocol.signing import MAX_STREAMS_PER_KEY, HmacKey, Refused, Signer, Verifier
 
 BODY = '{"droneId":"drone01","timestamp":1}'
 
@@ -130,3 +130,15 @@ def test_a_window_of_zero_checks_only_the_order(clock: Clock) -> None:
     old = signer.seal("telemetry", BODY)
     clock.us += 3_600 * 10**6
     assert verifier.open("telemetry", old).body == BODY.encode()
+
+
+def test_a_drone_key_signs_with_hmac_sha256_as_rfc_4231_gives_it() -> None:
+    # RFC 4231, test case 6: a key longer than SHA-256's block, hashed first. The key is keyed
+    # once and copied per message; a reused key must give every message its own MAC.
+    key = HmacKey("d@1", "d", b"\xaa" * 131)
+    data = b"Test Using Larger Than Block-Size Key - Hash Key First"
+    expected = bytes.fromhex("60e431591ee0b67f0d8a26aacbf5b77f8e0bc6213728c5140546040f0ee37f54")
+    assert key.sign(b"another message first") != expected
+    assert key.sign(data) == expected
+    assert key.verify(expected, data)
+    assert not key.verify(expected, data + b"!")
