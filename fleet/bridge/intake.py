@@ -55,6 +55,13 @@ def _reject_constant(text: str) -> Any:
     raise _NonFinite(text)  # NaN, Infinity, -Infinity
 
 
+#: Built once: ``json.loads`` with any hook builds a new decoder (and its C scanner) per call,
+#: which cost ~7 us of the ~20 us a telemetry message's parse took.
+_DECODER = json.JSONDecoder(
+    parse_float=_finite_float, parse_constant=_reject_constant, object_pairs_hook=codec.unique_keys
+)
+
+
 def parse(raw: str) -> dict[str, Any]:
     """Size, JSON, object, no key given twice, finite numbers, valid text, bounded nesting: the
     rules of ``codec.loads``, refusing non-finite numbers inside the parser instead of walking the
@@ -62,12 +69,7 @@ def parse(raw: str) -> dict[str, Any]:
     if len(raw) > schemas.MAX_MESSAGE_BYTES:
         raise Dropped("oversized", f"{len(raw)} bytes exceeds the {schemas.MAX_MESSAGE_BYTES}-byte limit")
     try:
-        obj = json.loads(
-            raw,
-            parse_float=_finite_float,
-            parse_constant=_reject_constant,
-            object_pairs_hook=codec.unique_keys,
-        )
+        obj = _DECODER.decode(raw)
     except _NonFinite as exc:
         raise Dropped("non_finite", f"non-finite number {exc}") from None
     except codec.ProtocolError as exc:
