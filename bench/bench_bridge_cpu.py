@@ -5,12 +5,13 @@ and ``bench/load_telemetry.py``; after a warm-up, over ``--seconds`` it reads th
 (psutil, all threads) and its counters (``fd:bridge:counters``), and prints per second what the
 bridge received, wrote and dropped, and its CPU per message handled (received minus dropped as
 ``late`` before any work). With ``--py-spy PATH`` it also records the bridge (its own pid, no
-other process) over the same window, as a raw collapsed-stack file at PATH. Not a test.
+other process) over the same window, as a raw collapsed-stack file at PATH: only the thread
+holding the GIL is sampled (``--gil``), which is where the Python work that limits it goes. Not a test.
 
     .venv/bin/python bench/bench_bridge_cpu.py [--drones 1000] [--seconds 20] [--py-spy /tmp/b.txt]
 
-Python threads are not named for the OS: ``thread_cpu_pct`` gives "python" for all of them, and
-the DDS threads (``dds.shm.*`` receives from shared memory) by their own names.
+``thread_cpu_pct`` names the Python threads as ``py-spy dump`` does (ingest, ros, redis-writer...),
+the DDS threads by their own names (``dds.shm.*`` receives from shared memory).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -37,18 +39,38 @@ def counters(client: Any) -> dict[str, int]:
     return {name: int(value) for name, value in client.hgetall("fd:bridge:counters").items()}
 
 
-def thread_cpu_s(pid: int) -> dict[str, float]:
+def python_thread_names(pid: int) -> dict[str, str]:
+    """Native thread id -> Python thread name, from ``py-spy dump`` (Python does not name its
+    threads for the OS: /proc gives "python" for all of them); empty without py-spy."""
+    try:
+        out = subprocess.run(
+            [PY_SPY, "dump", "--pid", str(pid)], check=False, capture_output=True, text=True, timeout=30
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return {}
+    return dict(re.findall(r'^Thread (?:0x[0-9A-Fa-f]+ )?\(?(\d+)\)?[^"\n]*"([^"]+)"', out.stdout, re.M))
+
+
+def thread_cpu_s(pid: int, names: dict[str, str]) -> dict[str, float]:
     """CPU seconds (user + system) of each thread of ``pid`` by its name (/proc/PID/task)."""
     ticks = os.sysconf("SC_CLK_TCK")
     out: dict[str, float] = {}
     for task in Path(f"/proc/{pid}/task").iterdir():
         try:
-            name = (task / "comm").read_text().strip()
+            name = names.get(task.name) or (task / "comm").read_text().strip()
             fields = (task / "stat").read_text().rpartition(")")[2].split()
         except OSError:
             continue  # the thread ended
         out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / ticks
     return out
+
+
+def per_message_us(
+    before: dict[str, float], after: dict[str, float], thread: str, count: int
+) -> float | None:
+    if thread not in after or count <= 0:
+        return None
+    return round(1e6 * (after[thread] - before.get(thread, 0.0)) / count, 1)
 
 
 def run(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dict[str, Any]:
@@ -71,19 +93,24 @@ def run(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dict[st
     )
     try:
         time.sleep(args.warm_up)
-        before, cpu, threads0 = counters(client), CpuMeter(bridge.pid).start(), thread_cpu_s(bridge.pid)
+        names = python_thread_names(bridge.pid)
+        before, cpu, threads0 = (
+            counters(client),
+            CpuMeter(bridge.pid).start(),
+            thread_cpu_s(bridge.pid, names),
+        )
         spy = None
         if args.py_spy is not None:
             spy = subprocess.Popen(
                 [PY_SPY, "record", "--pid", str(bridge.pid), "--duration", str(int(args.seconds)),
-                 "--format", "raw", "--threads", "-o", str(args.py_spy), "--nonblocking"],
+                 "--format", "raw", "--threads", "--gil", "-o", str(args.py_spy), "--nonblocking"],
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
             )  # fmt: skip
         start = time.monotonic()
         time.sleep(args.seconds)
         # Both reads lag the bridge's once-a-second counter flush alike.
-        after, _, threads1 = counters(client), cpu.stop(), thread_cpu_s(bridge.pid)
+        after, _, threads1 = counters(client), cpu.stop(), thread_cpu_s(bridge.pid, names)
         elapsed = time.monotonic() - start
         if spy is not None:
             spy.wait(60)
@@ -100,6 +127,9 @@ def run(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dict[st
         "handled_per_s": round(handled / elapsed),
         "bridge_cpu_pct": round(cpu.percent, 1),
         "us_per_handled_message": round(1e4 * cpu.percent * elapsed / max(1, handled), 1),
+        # The ros thread takes every message from DDS; the ingest thread works on those not late.
+        "ros_us_per_received": per_message_us(threads0, threads1, "ros", delta.get("received.telemetry", 0)),
+        "ingest_us_per_handled": per_message_us(threads0, threads1, "ingest", handled),
         "thread_cpu_pct": {
             name: round(100 * (cpu_s - threads0.get(name, 0.0)) / elapsed, 1)
             for name, cpu_s in sorted(threads1.items(), key=lambda x: -x[1])
