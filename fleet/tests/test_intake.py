@@ -100,6 +100,9 @@ def test_decode_names_the_reason_of_every_drop() -> None:
         with pytest.raises(intake.Dropped) as caught:
             intake.decode("telemetry", raw)
         assert caught.value.reason == reason, raw[:80]
+    with pytest.raises(intake.Dropped) as caught:  # overflow needs no exponent
+        intake.decode("telemetry", json.dumps(VALID).replace("-0.29", "1" * 400 + ".5"))
+    assert caught.value.reason == "non_finite"
     with pytest.raises(intake.Dropped, match="Infinity"):
         intake.decode("status", '{"droneId": "d", "timestamp": 1, "state": "x", "altitude": -Infinity}')
 
