@@ -286,7 +286,9 @@ def test_a_refused_arm_reports_every_failing_check_at_once(make_sim):
 
 def test_arming_needs_the_ekf_which_then_announces_its_origin_and_home(make_sim):
     slow = replace(default_fleet(1, "ardupilot")[0], ready_after_s=8.0)
-    _, c = make_sim("ardupilot", "tcp", vehicles=(slow,))
+    # In real time: each phase of the readiness delay lasts seconds of wall time, so that a busy
+    # host's slow replies still land in the phase they test (at 10x the first lasted 0.4 s).
+    _, c = make_sim("ardupilot", "tcp", vehicles=(slow,), speedup=1.0)
     c.heartbeat()
     assert c.set_interval(M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 5) == M.MAV_RESULT_ACCEPTED
     gpi = c.wait("GLOBAL_POSITION_INT")
@@ -297,7 +299,7 @@ def test_arming_needs_the_ekf_which_then_announces_its_origin_and_home(make_sim)
     c.until(lambda s: s["sim_time_s"] > 4.5)
     assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_FAILED
     assert c.text("PreArm: Need Position Estimate") is not None
-    origin = c.wait("GPS_GLOBAL_ORIGIN", timeout=3)
+    origin = c.wait("GPS_GLOBAL_ORIGIN", timeout=10)  # at 8 s of sim time: ~3.5 s from here
     assert origin is not None and origin.latitude == round(40.633490 * 1e7)
     assert c.wait("HOME_POSITION") is not None
     assert c.wait("GLOBAL_POSITION_INT").lat != 0

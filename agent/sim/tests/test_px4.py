@@ -66,7 +66,9 @@ def test_it_refuses_a_takeoff_before_it_has_a_position(make_sim):
 
 def test_it_sends_no_position_and_refuses_arming_until_the_estimator_is_ready(make_sim):
     slow = replace(default_fleet(1, "px4")[0], ready_after_s=8.0)
-    _, c = make_sim("px4", vehicles=(slow,))
+    # In real time: the checks before the estimator is ready get 8 s of wall time, whatever the
+    # host's load (at 10x they had 0.8 s).
+    _, c = make_sim("px4", vehicles=(slow,), speedup=1.0)
     c.heartbeat()
     assert c.set_interval(M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 5) == M.MAV_RESULT_ACCEPTED
     c.drain()
@@ -74,7 +76,7 @@ def test_it_sends_no_position_and_refuses_arming_until_the_estimator_is_ready(ma
     assert c.wait("ATTITUDE") is not None  # the other streams flow
     assert c.long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1) == M.MAV_RESULT_TEMPORARILY_REJECTED
     assert not c.wait("SYS_STATUS").onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
-    gpi = c.wait("GLOBAL_POSITION_INT", timeout=3)
+    gpi = c.wait("GLOBAL_POSITION_INT", timeout=12)  # at 8 s of sim time
     assert gpi is not None and gpi.time_boot_ms >= 8000
     assert c.wait("HOME_POSITION", timeout=3) is not None
     result, origin = c.request(M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
