@@ -32,14 +32,19 @@ def _check_migrations(tmp_path: Path, settings_module: str) -> subprocess.Comple
         "DJANGO_SETTINGS_MODULE": settings_module,
         "DATABASE_URL": f"sqlite:///{tmp_path / 'db.sqlite3'}",
     }
+    return _call("check_migrations", env, timeout_s=120)
+
+
+def _call(function: str, env: dict[str, str], timeout_s: float) -> subprocess.CompletedProcess[str]:
+    """Run one of the script's functions, as ``./fleetdeck test`` calls it."""
     return subprocess.run(
-        ["bash", "-c", "source ./fleetdeck && check_migrations"],
+        ["bash", "-c", f"source ./fleetdeck && {function}"],
         cwd=ROOT,
         env=env,
         check=False,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=timeout_s,
     )
 
 
@@ -67,15 +72,7 @@ def _xdist_options(workers: str | None) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k != "FLEETDECK_TEST_WORKERS"}
     if workers is not None:
         env["FLEETDECK_TEST_WORKERS"] = workers
-    return subprocess.run(
-        ["bash", "-c", "source ./fleetdeck && xdist_options"],
-        cwd=ROOT,
-        env=env,
-        check=False,
-        capture_output=True,
-        text=True,
-        timeout=30,
-    )
+    return _call("xdist_options", env, timeout_s=30)
 
 
 def test_the_tests_run_in_a_process_per_core_at_most_four_unless_told() -> None:
