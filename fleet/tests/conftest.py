@@ -11,6 +11,7 @@ import pytest
 import redis
 
 from fleet.tests.support import BridgeProcess, DroneNode, migrate, unique_topics
+from tests.support.redis_db import flushed_database
 
 #: Redis database index of these tests, away from db 0 that other test modules and the API use.
 REDIS_DB = 7
@@ -26,12 +27,7 @@ def migrated_db(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def bridge_redis_url(redis_url: str) -> Iterator[str]:
-    url = redis_url.rsplit("/", 1)[0] + f"/{REDIS_DB}"
-    client = redis.Redis.from_url(url)
-    client.flushdb()
-    yield url
-    client.flushdb()
-    client.close()
+    yield from flushed_database(redis_url, REDIS_DB)
 
 
 @pytest.fixture(scope="module")

@@ -45,6 +45,18 @@ def test_a_drone_with_a_token_is_not_held_behind_a_rate_limited_one() -> None:
     assert asyncio.run(scenario()) == [["slow"], ["slow"], ["fresh"], ["slow"]]
 
 
+class _Closes:
+    """A client's ``close_socket``: the codes it was given, and an event set at the first."""
+
+    def __init__(self) -> None:
+        self.codes: list[int] = []
+        self.closed = asyncio.Event()
+
+    def __call__(self, code: int) -> None:
+        self.codes.append(code)
+        self.closed.set()
+
+
 def test_a_frame_that_cannot_be_sent_closes_the_socket_with_4011_and_a_log_line(
     caplog: pytest.LogCaptureFixture,
 ) -> None:
@@ -54,25 +66,20 @@ def test_a_frame_that_cannot_be_sent_closes_the_socket_with_4011_and_a_log_line(
     async def scenario() -> list[int]:
         loop = asyncio.get_running_loop()
         hub = Hub("redis://unused", LiveLimits(), loop)
-        codes: list[int] = []
-        closed = asyncio.Event()
+        closes = _Closes()
 
         async def send(text: str) -> None:
             raise ValueError("tried to send a message exceeding the payload limit")
 
-        def close_socket(code: int) -> None:
-            codes.append(code)
-            closed.set()
-
-        client = LiveClient(hub, send, close_socket)
+        client = LiveClient(hub, send, closes)
         try:
             client.snapshot(snapshot_frames([]))
-            await asyncio.wait_for(closed.wait(), 5)
+            await asyncio.wait_for(closes.closed.wait(), 5)
             client.telemetry("d1", json.dumps({"seq": 1}))  # after the failure: nothing more
             await asyncio.sleep(0.05)
         finally:
             client.close()
-        return codes
+        return closes.codes
 
     with caplog.at_level(logging.ERROR, logger="fleet.live"):
         assert asyncio.run(scenario()) == [4011]
@@ -91,8 +98,7 @@ def test_a_sender_stuck_longer_than_the_bound_closes_the_socket_with_4008_and_a_
     async def scenario() -> tuple[list[int], int]:
         loop = asyncio.get_running_loop()
         hub = Hub("redis://unused", LiveLimits(min_gap_s=0.0, max_backlog=2, send_stall_s=0.2), loop)
-        codes: list[int] = []
-        closed = asyncio.Event()
+        closes = _Closes()
         taken = 0
 
         async def send(text: str) -> None:
@@ -101,20 +107,16 @@ def test_a_sender_stuck_longer_than_the_bound_closes_the_socket_with_4008_and_a_
             if taken > 1:  # the snapshot goes; then the server's buffer is full for good
                 await asyncio.Event().wait()
 
-        def close_socket(code: int) -> None:
-            codes.append(code)
-            closed.set()
-
-        client = LiveClient(hub, send, close_socket)
+        client = LiveClient(hub, send, closes)
         try:
             client.snapshot(snapshot_frames([]))
             for seq in range(20):
                 client.telemetry(f"d{seq}", json.dumps({"seq": seq}))
                 await asyncio.sleep(0.001)
-            await asyncio.wait_for(closed.wait(), 30)
+            await asyncio.wait_for(closes.closed.wait(), 30)
         finally:
             client.close()
-        return codes, client.stream.dropped_total
+        return closes.codes, client.stream.dropped_total
 
     with caplog.at_level(logging.WARNING, logger="fleet.live"):
         codes, dropped = asyncio.run(scenario())

@@ -15,6 +15,7 @@ import redis.asyncio as aioredis
 from fleet.bridge import keys
 from fleet.live.coalesce import MAX_FRAME_CHARS
 from fleet.live.snapshot import read_snapshot
+from tests.support.redis_db import flushed_database
 
 #: Redis database of these tests (fleet/live/tests/test_websocket.py has 5).
 REDIS_DB = 12
@@ -22,12 +23,7 @@ REDIS_DB = 12
 
 @pytest.fixture
 def snapshot_redis(redis_url: str) -> Iterator[str]:
-    url = redis_url.rsplit("/", 1)[0] + f"/{REDIS_DB}"
-    client = redis.Redis.from_url(url)
-    client.flushdb()
-    yield url
-    client.flushdb()
-    client.close()
+    yield from flushed_database(redis_url, REDIS_DB)
 
 
 def _read(url: str) -> list[str]:
