@@ -1,16 +1,11 @@
-"""The example missions (missions/examples/) run end to end through ``run_mission`` on the real
-stack (bridge, agents, simulated PX4 vehicles at 4x: at 8x the fire trace's readings lie too far
-apart for its contour), and each outcome is checked on the telemetry the ground recorded for the
-mission (the bridge's history, one row per message here).
-
-Tolerances: a command ends when the agent sees its target within 0.5 m (``acceptanceRadius``), and
-the drone then hovers there for at least one telemetry period before its next command is sent, so
-a recorded message lies within that radius plus the drift of one period of hovering: 1.5 m.
+"""The example missions (missions/examples/) but the fire trace (``test_fire_trace.py``) run end to
+end through ``run_mission`` on the real stack (bridge, agents, simulated PX4 vehicles at 8x), and
+each outcome is checked on the telemetry the ground recorded for the mission (``recorded.py``, which
+also says how close to a waypoint a recorded message lies).
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 import re
 from collections.abc import Iterable
@@ -18,46 +13,14 @@ from typing import Any
 
 import pytest
 
-from agent.geo import angle_difference_deg, bearing_deg, body_to_ned, haversine_m, ned_between, offset_ned
-from agent.mavlink.vehicle import GlobalPosition
-from missions.engine.api import Cause, MissionStatus, Outcome
+from agent.geo import body_to_ned
 from missions.engine.tests.flying import FlyingFleet
 from missions.engine.tests.support import Run, wait_for
 from missions.examples import names, source
-from tests.support.present import present
+from missions.examples.tests.recorded import SUCCESS, WAYPOINT_M, Track, apart, fly, ned, started, tracks
 
 DRONES = 2
-SPEEDUP = 4.0
-SUCCESS = (MissionStatus.FINISHED, Cause.SUCCESS)
-#: How close a recorded message comes to a waypoint the drone stopped at (the module's docstring).
-WAYPOINT_M = 1.5
-
-Track = list[dict[str, Any]]
-
-
-def fly(fleet: FlyingFleet, name: str, timeout_s: float = 240, **params: str) -> tuple[Run, Outcome]:
-    mission = Run(source(name, **params), fleet.client)
-    outcome = mission.wait(timeout_s)
-    assert (outcome.status, outcome.cause) == SUCCESS, (outcome, mission.recorder.texts())
-    return mission, outcome
-
-
-def tracks(fleet: FlyingFleet, mission: Run) -> dict[str, Track]:
-    """Each drone's recorded telemetry while the mission held it, once the ground has recorded
-    everything up to the mission's end."""
-    end_ms = mission.recorder.statuses[-1]["at_ms"]
-    wait_for(lambda: all(fleet.recorded_after(d, end_ms) for d in fleet.ids), "the history written")
-    by_drone: dict[str, Track] = {}
-    for drone_id, message in fleet.recorded(mission.spec.mission_id):
-        by_drone.setdefault(drone_id, []).append(message)
-    return by_drone
-
-
-def ned(origin: dict[str, Any], message: dict[str, Any]) -> tuple[float, float]:
-    """(north, east) metres of a message's position from ``origin`` (a position)."""
-    here, there = (GlobalPosition(p["lat"], p["lon"], p["alt"]) for p in (origin, message["position"]))
-    north, east, _ = ned_between(here, there)
-    return north, east
+SPEEDUP = 8.0
 
 
 def sweep(width: float, length: float, steps_across: int, steps_ahead: int) -> list[tuple[float, float]]:
@@ -92,16 +55,6 @@ def assert_passes(
         index = next((i for i in range(last + 1, len(gaps)) if gaps[i] <= WAYPOINT_M), None)
         assert index is not None, (right, forward, min(gaps[last + 1 :], default=None))
         last = index
-
-
-def apart(a: dict[str, Any], b: dict[str, Any]) -> float:
-    """Metres between two positions (``lat``/``lon``), horizontally."""
-    return haversine_m(a["lat"], a["lon"], b["lat"], b["lon"])
-
-
-def started(track: Track) -> dict[str, Any]:
-    """The drone's position when the mission took it (on the ground, before it took off)."""
-    return track[0]["position"]
 
 
 def landed_at(track: Track) -> tuple[float, float]:
@@ -212,58 +165,3 @@ def test_the_synchronised_drone_starts_only_once_the_other_is_up(fleet: FlyingFl
     # And each flew its zigzag: six legs across and ahead.
     landed_near(one, right=-6 * 12.0, forward=6 * 3.0)
     landed_near(two, right=6 * 30.0, forward=6 * 5.0)
-
-
-#: The heat source: 60 °C at its centre, falling linearly to the 20 °C around it at 50 m, so the
-#: 40 °C contour the fire trace follows is the circle of 25 m around it.
-HEAT = {"radius": 50, "temp": 60}
-ENVIRONMENT_C = 20
-CONTOUR_M = 25.0
-#: How far from the contour the trace may stray. Each step is 4 m with a turn decided on the
-#: reading before it, so the drone zigzags across the contour; holding a circle of 25 m takes a
-#: steady left turn of about 9° a step, which the controller (8° per °C) holds with the drone
-#: about 1.2 °C cold, 1.4 m outside; and the trace begins where a reading first passed 37 °C,
-#: up to 28.75 m out. Measured: see the assertions' messages (printed when the test passes).
-CONTOUR_TOLERANCE_M = 4.0
-
-
-def test_fire_trace_follows_the_40_degree_contour_around_the_heat_and_closes_its_loop(
-    fleet: FlyingFleet,
-) -> None:
-    here = present(fleet.client.drone("drone01")).telemetry
-    assert here is not None
-    # The heat 26 m ahead and 20 m to the right of the drone: the search's first leg (to the
-    # right) passes it 26 m away, crossing 37 °C on the way.
-    north, east = body_to_ned(20.0, 26.0, here["heading"])
-    position = here["position"]
-    heat = offset_ned(GlobalPosition(position["lat"], position["lon"], position["alt"]), north, east)
-    fleet.attach_temperature(
-        "drone01",
-        environment_c=ENVIRONMENT_C,
-        heat_sources=[{"coords": {"lat": heat.lat_deg, "lon": heat.lon_deg}, **HEAT}],
-        rate_ms=50,
-    )
-    mission, _ = fly(fleet, "fire_trace")
-    texts = mission.recorder.texts("main")
-    assert any(t.endswith("°C: tracing the 40 °C contour") for t in texts), texts
-    traced = [t for t in texts if t.startswith("perimeter traced in ")]
-    assert len(traced) == 1, texts
-    begin = next(e["at_ms"] for e in mission.recorder.logs if "tracing" in e["text"])
-    end = next(e["at_ms"] for e in mission.recorder.logs if e["text"].startswith("perimeter traced"))
-
-    track = tracks(fleet, mission)["drone01"]
-    trace = [m["position"] for m in track if begin <= m["timestamp"] <= end]
-    centre = {"lat": heat.lat_deg, "lon": heat.lon_deg}
-    ranges = [apart(p, centre) for p in trace]
-    figures = f"{len(trace)} messages {min(ranges):.1f}-{max(ranges):.1f} m from the heat"
-    figures += f", mean {sum(ranges) / len(ranges):.2f} m"
-    assert all(abs(r - CONTOUR_M) <= CONTOUR_TOLERANCE_M for r in ranges), figures
-    # Around the heat once: the bearing from the heat turns through a whole circle, less the arc
-    # between the trace's start and the point within 5 m of it where the loop closed.
-    bearings = [bearing_deg(heat.lat_deg, heat.lon_deg, p["lat"], p["lon"]) for p in trace]
-    swept = sum(angle_difference_deg(a, b) for a, b in itertools.pairwise(bearings))
-    assert abs(swept) >= 330, (swept, figures)
-    assert apart(trace[0], trace[-1]) < 5 + WAYPOINT_M, figures  # closed within 5 m of its start
-    assert track[-1]["armed"] is False
-    assert apart(track[-1]["position"], track[-1]["home"]) < 2  # and flew home (where it armed)
-    print(figures, f"swept {swept:.0f}°")
