@@ -33,6 +33,8 @@ ROUNDS = 200  # 100 drones of ~600 bytes a frame: ~12 MB, more than the kernel's
 RATE_HZ = 100
 #: Between two rounds at least: two intervals of the rate limit, so each drone's bucket is full.
 GAP_S = 2 / RATE_HZ
+#: What daphne logs when it disconnects a client whose frames waited too long (fleet/live/hub.py).
+STALL_LOGGED = "took no frame for"
 
 
 def _stalled_client(port: int, token: str) -> socket.socket:
@@ -162,9 +164,10 @@ def test_a_client_that_reads_nothing_for_longer_than_the_bound_is_disconnected(
 ) -> None:
     """Its sender waits on daphne's full buffer and would wait for ever, telling it nothing (a
     ``dropped`` notice waits behind the same sender): after ``FLEETDECK_WS_SEND_STALL_S`` the server
-    closes the socket. Rounds are published until the client's buffers are surely full (more than
-    the kernel's socket buffers hold); the client reads only after that, so how fast the host is
-    changes only how long the test takes."""
+    closes the socket. Rounds are published until daphne says it disconnected the client (when its
+    buffers fill depends on how fast the host moves the frames), and only then does the client
+    read: so the stall cannot end early because the client read, and how fast the host is changes
+    only how long the test takes."""
     web, token = web_with_user(
         redis_url, tmp_path, "stalled", "viewer", FLEETDECK_WS_MIN_GAP_MS="0", FLEETDECK_WS_SEND_STALL_S="1"
     )
@@ -173,12 +176,14 @@ def test_a_client_that_reads_nothing_for_longer_than_the_bound_is_disconnected(
     try:
         stalled = _stalled_client(web.port, token)
         drones = [f"st{uuid.uuid4().hex[:6]}{i:03d}" for i in range(DRONES)]
-        started = time.monotonic()
-        for seq in range(ROUNDS):
+        deadline = time.monotonic() + 120
+        seq = 0
+        while STALL_LOGGED not in web.output():
+            assert time.monotonic() < deadline, f"no disconnect after {seq} rounds:\n{web.output()}"
             pub.publish(keys.TELEMETRY_BATCH, batch.encode([(d, _telemetry(d, seq)) for d in drones]))
+            seq += 1
             time.sleep(GAP_S)
-        time.sleep(max(0.0, started + 3 - time.monotonic()))  # the bound has passed, whatever the host
-        assert _ended(stalled, 30), "the server kept a client that read nothing connected"
+        assert _ended(stalled, 30), "daphne logged the disconnect but kept the socket open"
     finally:
         if stalled is not None:
             stalled.close()
