@@ -18,8 +18,9 @@ import pytest
 from agent.ros_env import apply_defaults
 from tests.isolation import DomainClaim, claim_ros_domain, free_port
 
-# The data migrations' rows stay in the test database whatever order xdist runs the tests in.
-pytest_plugins = ["tests.migration_data"]
+# The data migrations' rows stay in the test database whatever order xdist runs the tests in;
+# the longest modules run first (tests/module_order.py).
+pytest_plugins = ["tests.migration_data", "tests.module_order"]
 
 _claim: DomainClaim | None = None
 

@@ -5,10 +5,10 @@ A transactional test (``transactional_db``, ``django_db(transaction=True)``) emp
 when it ends; with serialized rollback, Django restores the migrations' data at the start of the
 next transactional test only. Django's runner and pytest-django therefore run all transactional
 tests after the others, but pytest-xdist's ``--dist loadscope`` hands a worker whole modules,
-largest first, so a transactional module can run before, say, the API's tests, which then find no
-role groups. This plugin puts the data back before such a test, and refuses a transactional test
-without serialized rollback: its flush would recreate content types under new ids, which the
-saved data could not be written over.
+the longest first (tests/module_order.py), so a transactional module can run before, say, the
+API's tests, which then find no role groups. This plugin puts the data back before such a test,
+and refuses a transactional test without serialized rollback: its flush would recreate content
+types under new ids, which the saved data could not be written over.
 """
 
 from __future__ import annotations

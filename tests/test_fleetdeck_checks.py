@@ -68,6 +68,10 @@ def test_a_model_without_its_migration_fails_naming_the_model_and_the_fix(tmp_pa
     )
 
 
+#: Whole modules to a process, in the collection's order (tests/module_order.py sorts it).
+LOADSCOPE = ["--dist", "loadscope", "--no-loadscope-reorder"]
+
+
 def _xdist_options(workers: str | None) -> subprocess.CompletedProcess[str]:
     env = {k: v for k, v in os.environ.items() if k != "FLEETDECK_TEST_WORKERS"}
     if workers is not None:
@@ -75,12 +79,12 @@ def _xdist_options(workers: str | None) -> subprocess.CompletedProcess[str]:
     return _call("xdist_options", env, timeout_s=30)
 
 
-def test_the_tests_run_in_a_process_per_core_at_most_four_unless_told() -> None:
-    cores = min(len(os.sched_getaffinity(0)), 4)
+def test_the_tests_run_in_one_process_more_than_the_cores_at_most_four_unless_told() -> None:
+    processes = min(len(os.sched_getaffinity(0)) + 1, 4)
     default = _xdist_options(None)
     assert default.returncode == 0, default.stderr
-    assert default.stdout.split() == ([] if cores == 1 else ["-n", str(cores), "--dist", "loadscope"])
-    assert _xdist_options("3").stdout.split() == ["-n", "3", "--dist", "loadscope"]
+    assert default.stdout.split() == ["-n", str(processes), *LOADSCOPE]
+    assert _xdist_options("3").stdout.split() == ["-n", "3", *LOADSCOPE]
     serial = _xdist_options("1")
     assert (serial.returncode, serial.stdout) == (0, "")
 
