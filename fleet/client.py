@@ -101,8 +101,9 @@ class FleetClient:
 
     @staticmethod
     def _view(raw: str, telem_raw: str | None) -> DroneView:
-        """The record is rewritten only when the drone's info changes; its telemetry and
-        ``lastMessage`` are refreshed here from the telemetry key, written on every message."""
+        """The record holds no telemetry and is rewritten only when the drone's info changes;
+        the telemetry, and ``lastMessage`` from its receipt, come from the telemetry key, written
+        on every message (a record an earlier version wrote may still hold a stale ``telem``)."""
         drone = Drone.from_record(json.loads(raw))
         telemetry = drone.telemetry
         if telem_raw is not None:

@@ -1,4 +1,4 @@
-"""The snapshot of a large fleet through a real daphne and a real Redis: 1,000 drones make ~1.3 MB
+"""The snapshot of a large fleet through a real daphne and a real Redis: 1,500 drones make ~1.25 MB
 of JSON, more than daphne sends in one websocket message (1 MiB), so the snapshot goes in parts;
 every drone arrives, once, and no telemetry comes before or between the parts, although it is
 published all along. A frame daphne still refuses closes the socket with 4011, not silence."""
@@ -16,18 +16,18 @@ from fleet.tests import messages
 from tests.ros_probe import wait_until
 from tests.support.ground import LiveSocket, web_with_user
 
-DRONES = 1000
+DRONES = 1500
 #: A Redis database of this file's own: the drones below are the whole fleet.
 REDIS_DB = 11
 
 
-def _record(drone_id: str, telemetry: dict) -> dict:
-    """A drone's record as the bridge keeps it (fleet.domain.drone.Drone.to_record)."""
+def _record(drone_id: str, telemetry: dict) -> tuple[dict, dict]:
+    """A drone's record as the bridge keeps it (fleet.domain.drone.Drone.to_record), and the
+    telemetry it keeps beside it."""
     return {
         "droneId": drone_id,
         "registered": 1,
         "lastMessage": telemetry["timestamp"],
-        "telem": telemetry,
         "state": "ready",
         "timedOut": False,
         "manual": False,
@@ -40,18 +40,18 @@ def _record(drone_id: str, telemetry: dict) -> dict:
         "mission": None,
         "missionEndRequested": False,
         "revision": 3,
-    }
+    }, telemetry
 
 
-def _fleet(url: str, records: dict[str, dict]) -> redis.Redis:
-    """This file's Redis database holding exactly ``records`` (and their telemetry)."""
+def _fleet(url: str, records: dict[str, tuple[dict, dict]]) -> redis.Redis:
+    """This file's Redis database holding exactly ``records`` (each a record and telemetry)."""
     rdb = redis.Redis.from_url(url)
     rdb.flushdb()
     pipe = rdb.pipeline(transaction=False)
-    for drone_id, record in records.items():
+    for drone_id, (record, telemetry) in records.items():
         pipe.sadd(keys.DRONES, drone_id)
         pipe.set(keys.record(drone_id), json.dumps(record))
-        pipe.set(keys.telem(drone_id), json.dumps(record["telem"]))
+        pipe.set(keys.telem(drone_id), json.dumps(telemetry))
     pipe.execute()
     return rdb
 
@@ -68,7 +68,7 @@ def _publish_until(stop: threading.Event, url: str, ids: list[str]) -> None:
         client.close()
 
 
-def test_a_thousand_drone_snapshot_reaches_the_client_whole_before_any_telemetry(
+def test_a_snapshot_larger_than_a_websocket_message_reaches_the_client_whole_before_any_telemetry(
     redis_url: str, tmp_path: Path
 ) -> None:
     url = redis_url.rsplit("/", 1)[0] + f"/{REDIS_DB}"
@@ -107,9 +107,9 @@ def test_a_thousand_drone_snapshot_reaches_the_client_whole_before_any_telemetry
 def test_a_frame_the_server_refuses_closes_the_socket_with_4011(redis_url: str, tmp_path: Path) -> None:
     """One drone's record over daphne's 1 MiB (no part can be smaller than one drone)."""
     url = redis_url.rsplit("/", 1)[0] + f"/{REDIS_DB}"
-    record = _record("huge", messages.telemetry("huge", seq=0))
+    record, telemetry = _record("huge", messages.telemetry("huge", seq=0))
     record["errors"] = ["x" * (1 << 20)]
-    rdb = _fleet(url, {"huge": record})
+    rdb = _fleet(url, {"huge": (record, telemetry)})
     web, token = web_with_user(url, tmp_path, "big-drone", "viewer")
     reader = None
     try:

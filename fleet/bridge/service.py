@@ -40,8 +40,8 @@ class BridgeFailed(RuntimeError):
 
 
 def load_records(client: redis.Redis) -> list[dict[str, Any]]:
-    """The drones a previous bridge wrote, each record refreshed with its latest telemetry (the
-    record is only rewritten when the drone's info changes)."""
+    """The drones a previous bridge wrote, each record given its latest telemetry (which the
+    record does not hold: it is rewritten only when the drone's info changes)."""
     drone_ids = sorted(text(member) for member in client.smembers(keys.DRONES))
     if not drone_ids:
         return []

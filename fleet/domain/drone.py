@@ -199,12 +199,15 @@ class Drone:
         ]
 
     def to_record(self) -> dict[str, Any]:
-        """Everything, JSON-ready, so a restarted bridge or another process rebuilds the drone."""
+        """Everything but the telemetry, JSON-ready: the bridge stores the latest telemetry under a
+        key of its own, written on every message, and the record only when the rest changes, so a
+        copy in the record would be stale and would double what a new websocket client reads.
+        :meth:`from_record` takes the telemetry as the record's ``telem``, where the readers of
+        the two keys put it."""
         return {
             "droneId": self.drone_id,
             "registered": self.registered_ms,
             "lastMessage": self.last_message_ms,
-            "telem": self.telemetry,
             "state": str(self.state),
             "timedOut": self.timed_out,
             "manual": self.manual,

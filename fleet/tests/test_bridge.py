@@ -46,8 +46,9 @@ def test_it_registers_a_drone_from_its_first_telemetry(drone_node: DroneNode, rd
     drone_node.publish("telem", messages.telemetry("reg01"))
     rec = wait_record(rdb, "reg01", lambda r: r["state"] == "ready", "state ready")
     assert "reg01" in rdb.smembers(keys.DRONES)
-    assert rec["telem"]["droneId"] == "reg01"
+    assert "telem" not in rec  # the telemetry has a key of its own, written on every message
     telem = stored_json(rdb.get(keys.telem("reg01")))
+    assert telem["droneId"] == "reg01"
     assert telem["receivedMs"] >= telem["timestamp"] - 1000
     assert telem["battery"] == {"remaining_percent": 0.98, "voltage": 12.15}
 

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 import redis
 
-from fleet.client import FleetClient
+from fleet.client import DroneView, FleetClient
+from fleet.domain.drone import DroneState
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
 from fleet.tests.support import BridgeProcess, db_rows, wait_for, wait_record
@@ -43,15 +44,15 @@ def test_arm_and_takeoff_through_the_fleet_client_with_the_real_agent(  # noqa: 
             "sensorTopic": topics["sensors"],
         }
         agent = Agent(DRONE, config, tmp_path)
-        wait_record(
-            rdb,
-            DRONE,
-            lambda r: r["state"] == "ready" and (r["telem"] or {}).get("home") is not None,
-            "ready with a home position",
-            90,
-        )
         client = FleetClient(bridge_redis_url, settings=FleetSettings())
-        view = wait_for(lambda: client.drone(DRONE), 5, "the drone through the client")
+
+        def ready_with_home() -> DroneView | None:
+            view = client.drone(DRONE)
+            if view is None or view.drone.state != DroneState.READY:
+                return None
+            return view if (view.telemetry or {}).get("home") is not None else None
+
+        view = wait_for(ready_with_home, 90, "the drone ready with a home position, through the client")
         assert view.telemetry["gpsInfo"]["fixType"] in ("fix_3d", "fix_dgps")
 
         _, refused = client.send_and_wait(DRONE, {"mode": "action", "cmd": "takeoff"}, OPERATOR, "end", 20)

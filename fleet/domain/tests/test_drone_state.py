@@ -138,7 +138,9 @@ def test_a_record_round_trips_through_json_types() -> None:
         mission_end_requested=True,
         revision=7,
     )
-    assert Drone.from_record(json.loads(json.dumps(drone.to_record()))) == drone
+    stored = json.loads(json.dumps(drone.to_record()))
+    assert "telem" not in stored  # stored under its own key, fresher than a record's copy
+    assert Drone.from_record({**stored, "telem": drone.telemetry}) == drone
 
 
 def test_filters_keep_any_of_the_states_and_all_of_the_sensors() -> None:

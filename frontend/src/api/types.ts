@@ -30,12 +30,12 @@ export interface RecordedSensor {
   lastSeen: number;
 }
 
-/** `Drone.to_record()` of fleet/domain/drone.py: the `record` of a websocket snapshot. */
+/** `Drone.to_record()` of fleet/domain/drone.py: the `record` of a websocket snapshot (its
+ * telemetry is the snapshot's `telemetry`, beside it). */
 export interface DroneRecord {
   droneId: string;
   registered: number;
   lastMessage: number | null;
-  telem: Telemetry | null;
   state: DroneState;
   timedOut: boolean;
   manual: boolean;

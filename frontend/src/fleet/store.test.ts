@@ -25,7 +25,6 @@ function record(id: string, extra: Partial<DroneRecord> = {}): DroneRecord {
     droneId: id,
     registered: 0,
     lastMessage: 0,
-    telem: null,
     state: "ready",
     timedOut: false,
     manual: false,

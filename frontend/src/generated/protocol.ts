@@ -656,7 +656,7 @@ export type FleetEvent =
   | DroneForgottenEvent
   | LiveStateRebuiltEvent;
 
-export const DRONE_RECORD_KEYS = ["droneId", "registered", "lastMessage", "telem", "state", "timedOut", "manual", "currentCommand", "queuedCommand", "errors", "warns", "battery", "sensors", "mission", "missionEndRequested", "revision"] as const;
+export const DRONE_RECORD_KEYS = ["droneId", "registered", "lastMessage", "state", "timedOut", "manual", "currentCommand", "queuedCommand", "errors", "warns", "battery", "sensors", "mission", "missionEndRequested", "revision"] as const;
 export type DroneRecordKey = (typeof DRONE_RECORD_KEYS)[number];
 
 export const DRONE_INFO_KEYS = ["droneId", "state", "currentCommand", "queuedCommand", "sensors", "assignableToMission", "mission", "errors", "warns", "lastMessage"] as const;
