@@ -231,10 +231,18 @@ def test_a_target_at_the_current_spot_overshoots_and_turns_the_vehicle_around(ma
     fly_east_guided(c, start)
     at = c.state()
     target(c, at["lat"], at["lon"], at["relative_alt"])  # "stop here", without a yaw
-    far = c.until(lambda s: s["ground_speed"] < 0.3, 10)
-    overshoot = distance_m(at["lat"], at["lon"], far["lat"], far["lon"])
-    assert overshoot > 4.0  # v²/2a at WPNAV_ACCEL 2.5 m/s²: 5 m
-    back = c.until(lambda s: distance_m(at["lat"], at["lon"], s["lat"], s["lon"]) < 0.5, 20)
+    # The farthest point from the target, over every poll until the vehicle is back: the moment
+    # it stands still out there is too short for a poll on a busy host to catch for certain.
+    farthest = 0.0
+
+    def back_after_overshooting(s: dict) -> bool:
+        nonlocal farthest
+        gap = distance_m(at["lat"], at["lon"], s["lat"], s["lon"])
+        farthest = max(farthest, gap)
+        return farthest > 1.0 and gap < 0.5
+
+    back = c.until(back_after_overshooting, 30)
+    assert farthest > 4.0, farthest  # v²/2a at WPNAV_ACCEL 2.5 m/s²: 5 m
     assert abs((back["heading"] - 270 + 180) % 360 - 180) < 20  # it turned to fly back
 
 
