@@ -197,6 +197,8 @@ def test_an_operator_takes_off_goes_to_a_clicked_point_and_lands_from_the_panel(
     page.click("[data-command='disarm']")  # on the ground: no confirmation
     expect(result(page, "quick")).to_have_text("Done", timeout=20_000)
     wait_until(lambda: not sim.truth("drone01")["armed"], 10, "drone01 disarmed")
+    # The page decides from the telemetry it has shown, which on a busy host arrives later.
+    expect(page.locator("dd[data-field='Armed']")).to_have_text("disarmed", timeout=10_000)
 
     # Take off arms the disarmed drone first, then climbs.
     page.fill("input[name='takeoff-alt']", "5")
