@@ -9,8 +9,8 @@ option ``module_durations`` names (``tests/module_durations.json``, committed wi
 module missing from it (a new one) counts ``UNKNOWN_TEST_S`` a test.
 
 ``pytest --record-module-durations`` (``./fleetdeck test --record-module-durations``) writes the
-file from the run it ends, when the run passed and collected every test module: a partial run
-would drop the modules it skipped.
+file from the run it ends, when the run passed and ran the whole suite (the ``testpaths``, no
+``-k``, ``-m`` or ``--lf``): a partial run would drop the modules it skipped.
 """
 
 from __future__ import annotations

@@ -21,7 +21,7 @@ DRONES = 1500
 REDIS_DB = 11
 
 
-def _record(drone_id: str, telemetry: dict) -> tuple[dict, dict]:
+def _stored(drone_id: str, telemetry: dict) -> tuple[dict, dict]:
     """A drone's record as the bridge keeps it (fleet.domain.drone.Drone.to_record), and the
     telemetry it keeps beside it."""
     return {
@@ -73,7 +73,7 @@ def test_a_snapshot_larger_than_a_websocket_message_reaches_the_client_whole_bef
 ) -> None:
     url = redis_url.rsplit("/", 1)[0] + f"/{REDIS_DB}"
     ids = [f"big{index:04d}" for index in range(DRONES)]
-    rdb = _fleet(url, {i: _record(i, messages.telemetry(i, seq=0)) for i in ids})
+    rdb = _fleet(url, {i: _stored(i, messages.telemetry(i, seq=0)) for i in ids})
     web, token = web_with_user(url, tmp_path, "big-fleet", "viewer")
     stop = threading.Event()
     publisher = threading.Thread(target=_publish_until, args=(stop, url, ids), daemon=True)
@@ -107,7 +107,7 @@ def test_a_snapshot_larger_than_a_websocket_message_reaches_the_client_whole_bef
 def test_a_frame_the_server_refuses_closes_the_socket_with_4011(redis_url: str, tmp_path: Path) -> None:
     """One drone's record over daphne's 1 MiB (no part can be smaller than one drone)."""
     url = redis_url.rsplit("/", 1)[0] + f"/{REDIS_DB}"
-    record, telemetry = _record("huge", messages.telemetry("huge", seq=0))
+    record, telemetry = _stored("huge", messages.telemetry("huge", seq=0))
     record["errors"] = ["x" * (1 << 20)]
     rdb = _fleet(url, {"huge": (record, telemetry)})
     web, token = web_with_user(url, tmp_path, "big-drone", "viewer")

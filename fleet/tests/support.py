@@ -19,6 +19,7 @@ import redis
 
 from agent.protocol.signing import body_of
 from fleet.bridge import keys
+from fleet.domain.drone import Drone
 from tests.ros_probe import wait_until as wait_for
 from tests.support.fleet import ROOT, ManagedProcess
 from tests.support.keys import drone_signer, run_keystore
@@ -180,6 +181,15 @@ class DroneNode:
         self._executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+def store_drone(client: redis.Redis, drone: Drone, received_ms: int) -> None:
+    """Write ``drone`` as the bridge keeps it: in the fleet set, its record, and its telemetry
+    under a key of its own (with the time it was received)."""
+    client.sadd(keys.DRONES, drone.drone_id)
+    client.set(keys.record(drone.drone_id), json.dumps(drone.to_record()))
+    telem = {**(drone.telemetry or {}), "receivedMs": received_ms}
+    client.set(keys.telem(drone.drone_id), json.dumps(telem))
 
 
 def record(client: redis.Redis, drone_id: str) -> dict[str, Any] | None:

@@ -18,6 +18,7 @@ from fleet.domain.errors import DroneAssignedToMission, DroneNotFound, DroneTime
 from fleet.domain.events import CommandSource, SourceKind
 from fleet.domain.settings import FleetSettings
 from fleet.tests import messages
+from fleet.tests.support import store_drone
 from tests.support.present import stored_json
 
 ALICE = CommandSource(SourceKind.USER, "alice")
@@ -29,14 +30,6 @@ def client(bridge_redis_url: str) -> Iterator[FleetClient]:
     client.redis.flushdb()
     yield client
     client.redis.flushdb()
-
-
-def _store(client: FleetClient, drone: Drone, received_ms: int) -> None:
-    """Write a drone as the bridge does (record + telemetry key)."""
-    client.redis.sadd(keys.DRONES, drone.drone_id)
-    client.redis.set(keys.record(drone.drone_id), json.dumps(drone.to_record()))
-    telem = {**(drone.telemetry or {}), "receivedMs": received_ms}
-    client.redis.set(keys.telem(drone.drone_id), json.dumps(telem))
 
 
 def _ready(drone_id: str, **fields: Any) -> Drone:
@@ -60,7 +53,7 @@ def test_it_raises_not_found_for_a_drone_never_seen(client: FleetClient) -> None
 def test_the_latest_telemetry_key_keeps_a_drone_alive_whose_record_is_old(client: FleetClient) -> None:
     from agent.protocol import codec
 
-    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    store_drone(client.redis, _ready("d1"), received_ms=codec.now_ms())
     view = client.drone("d1")
     assert view is not None and (view.drone.last_message_ms or 0) > 1
     assert view.telemetry is not None and "receivedMs" not in view.telemetry
@@ -74,7 +67,7 @@ def test_the_latest_telemetry_key_keeps_a_drone_alive_whose_record_is_old(client
 def test_it_refuses_a_drone_silent_for_longer_than_the_timeout_even_before_the_monitor(
     client: FleetClient,
 ) -> None:
-    _store(client, _ready("d1"), received_ms=1000)
+    store_drone(client.redis, _ready("d1"), received_ms=1000)
     with pytest.raises(DroneTimedOut):
         client.send_command("d1", {"mode": "action", "cmd": "arm"}, ALICE)
 
@@ -82,7 +75,7 @@ def test_it_refuses_a_drone_silent_for_longer_than_the_timeout_even_before_the_m
 def test_it_refuses_a_mission_drone_to_anyone_else_but_always_sends_return(client: FleetClient) -> None:
     from agent.protocol import codec
 
-    _store(client, _ready("d1", mission_id="m1"), received_ms=codec.now_ms())
+    store_drone(client.redis, _ready("d1", mission_id="m1"), received_ms=codec.now_ms())
     with pytest.raises(DroneAssignedToMission):
         client.send_command("d1", {"mode": "action", "cmd": "arm"}, ALICE)
     client.send_command("d1", {"mode": "action", "cmd": "return"}, ALICE)
@@ -110,7 +103,7 @@ def test_a_wait_longer_than_the_redis_socket_timeout_ends_in_none_not_an_error(c
     """redis-py's sockets time out after 5 s: a 6 s wait must still just end without a status."""
     from agent.protocol import codec
 
-    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    store_drone(client.redis, _ready("d1"), received_ms=codec.now_ms())
     started = time.monotonic()
     cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "start", 6)
     assert status is None
@@ -123,7 +116,7 @@ def test_send_and_wait_returns_the_statuses_from_the_reply_list_in_order(client:
     from agent.protocol import codec
     from fleet.tests.api_support import FakeBridgeEnd
 
-    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    store_drone(client.redis, _ready("d1"), received_ms=codec.now_ms())
     bridge = FakeBridgeEnd(client.redis)  # RPUSHes its statuses as the bridge does
     bridge.answer([("start", False), ("finish", True)])
     cmd_id, status = client.send_and_wait("d1", {"mode": "action", "cmd": "arm"}, ALICE, "end", 5)
@@ -141,7 +134,7 @@ def test_send_and_wait_returns_the_statuses_from_the_reply_list_in_order(client:
 def test_a_reused_cmd_id_never_returns_the_earlier_commands_statuses(client: FleetClient) -> None:
     from agent.protocol import codec
 
-    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    store_drone(client.redis, _ready("d1"), received_ms=codec.now_ms())
     stale = json.dumps({"state": "success", "terminal": True, "cmdId": "again"})
     client.redis.rpush(keys.cmd_reply("d1", "again"), stale)  # left by a first command with this cmdId
     body = {"mode": "action", "cmd": "arm", "cmdId": "again"}
@@ -152,7 +145,7 @@ def test_require_bridge_refuses_to_queue_a_command_nobody_would_send(client: Fle
     from agent.protocol import codec
     from fleet.client import BridgeNotRunning
 
-    _store(client, _ready("d1"), received_ms=codec.now_ms())
+    store_drone(client.redis, _ready("d1"), received_ms=codec.now_ms())
     for drone_id in ("d1", "ghost"):  # checked before the drone is: 503 comes before 404
         with pytest.raises(BridgeNotRunning):
             client.send_command(drone_id, {"mode": "action", "cmd": "arm"}, ALICE, require_bridge=True)
