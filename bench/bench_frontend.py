@@ -13,7 +13,10 @@ served by daphne as ``./fleetdeck run`` serves it) with one drone selected, and 
   (requestAnimationFrame callbacks: a main thread busy with frames, list or panel updates delivers
   fewer), with the 95th-percentile and worst frame interval;
 - *map redraws* per second and the draw's duration (p50, p95), telemetry samples received per
-  second, and samples the server dropped because the page read too slowly.
+  second, and samples the server dropped because the page read too slowly;
+- *CPU* over the fps measurement, in % of one core: of the load generator, the bridge, daphne, Redis
+  (when it is local), Chromium with its renderer and GPU processes, and the whole host (200 is both
+  cores of a 2-core machine busy throughout), to tell which part a starved row was short of.
 
 With ``--profile DIR`` the fps measurement runs under Chromium's JavaScript sampling profiler (CDP
 ``Profiler``, which costs the page some speed: the figures of such a run are not the benchmark's):
@@ -38,18 +41,21 @@ import time
 from pathlib import Path
 from typing import Any
 
+import psutil
 import redis
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from common import (
+    CpuMeter,
     bridge_env,
     create_user,
     free_port,
     migrate,
     percentile,
     print_results,
+    redis_server_pid,
     ros_bench_session,
     start_bridge,
     start_daphne,
@@ -315,7 +321,13 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
             page.evaluate(COUNT_SAMPLES_JS)
             page.wait_for_timeout(2000)  # the panel's first sensor poll and chart
             counted_before = bridge_telemetry_counts(client)
+            pids = {"load_generator": gen.pid, "bridge": bridge.pid, "daphne": web.pid}
+            pids |= {"redis": redis_server_pid(redis_url), "chromium": chromium_pid()}
+            meters = process_meters(pids)
+            host = HostMeter()
             got, samples, top = measure(browser, context, page, n, args)
+            cpu = {name: round(meter.stop()) for name, meter in meters.items()}
+            cpu["host"] = round(host.stop())
             bridge_counts = {
                 name: round((count - counted_before.get(name, 0)) / got["elapsed"])
                 for name, count in bridge_telemetry_counts(client).items()
@@ -347,10 +359,43 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
         "loads": args.loads,
         "link": got["link"],
         "console_errors": errors,
+        "cpu_percent": cpu,
         "sleep_1ms_late_p99_ms": round(lateness["p99"], 2),
         "load_average": [round(x, 2) for x in os.getloadavg()],
         **({"profile": top} if top is not None else {}),
     }
+
+
+def chromium_pid() -> int:
+    """The browser's own process (Playwright's driver started it): its renderer and GPU processes
+    are its children, which :class:`CpuMeter` counts with it."""
+    ours = {proc.pid: proc for proc in psutil.Process().children(recursive=True)}
+    binary = {pid for pid, proc in ours.items() if "chromium" in proc.exe()}
+    roots = [pid for pid in binary if ours[pid].ppid() not in binary]
+    if len(roots) != 1:
+        raise RuntimeError(f"expected one Chromium among this benchmark's processes, found {roots}")
+    return roots[0]
+
+
+def process_meters(pids: dict[str, int | None]) -> dict[str, CpuMeter]:
+    """A started CPU meter for each process found (Redis is not metered when it is not local)."""
+    return {name: CpuMeter(pid).start() for name, pid in pids.items() if pid is not None}
+
+
+class HostMeter:
+    """The whole machine's busy CPU (every process, ours and others') between its creation and
+    :meth:`stop`, as % of one core: 200 is both cores of this machine busy throughout."""
+
+    def __init__(self) -> None:
+        self._times0, self._wall0 = psutil.cpu_times(), time.monotonic()
+
+    @staticmethod
+    def _busy(times: Any) -> float:
+        return sum(times) - times.idle - getattr(times, "iowait", 0.0)
+
+    def stop(self) -> float:
+        busy = self._busy(psutil.cpu_times()) - self._busy(self._times0)
+        return 100.0 * busy / max(1e-9, time.monotonic() - self._wall0)
 
 
 def bridge_telemetry_counts(client: redis.Redis) -> dict[str, int]:
@@ -369,7 +414,7 @@ def summary(row: dict[str, Any]) -> str:
         f"first drone drawn {row['first_drone_drawn_ms_median']:.0f} ms (max "
         f"{row['first_drone_drawn_ms_max']:.0f} ms over {row['loads']} loads); "
         f"1 ms sleep late p99 {row['sleep_1ms_late_p99_ms']} ms; bridge, telemetry a second: "
-        f"{row['bridge_telemetry_per_s']}{short_of_telemetry(row)}"
+        f"{row['bridge_telemetry_per_s']}; CPU % of a core: {row['cpu_percent']}{short_of_telemetry(row)}"
     )
 
 

@@ -22,6 +22,15 @@ from fleet.domain.settings import FleetSettings
 #: No hook: every request to end a mission goes to the mission's end stream in any case.
 DEFAULT_MISSION_END_HOOK = ""
 
+#: DDS keep-last depth of the telemetry subscription: 0.2 s of 1,000 drones at 5 Hz. The bridge's
+#: callback only queues (fleet/bridge/node.py), so samples wait in this history only while the
+#: executor thread waits for the GIL or a CPU; the ingest queue behind it absorbs the longer
+#: backlogs. A deeper history costs more than it holds: Fast DDS searches it linearly for every
+#: missing sample of each writer's heartbeat, and with 5,000 samples, once the bridge fell behind,
+#: its DDS threads spent up to 70 % of a core in that search and the bridge received a quarter to
+#: half of what it did with 1,000 (docs/performance.md, "The telemetry subscription's depth").
+TELEMETRY_DEPTH = 1000
+
 
 @dataclass(frozen=True)
 class BridgeConfig:
@@ -43,8 +52,8 @@ class BridgeConfig:
     retention_days: int = retention.DEFAULT_RETENTION_DAYS
     #: ... checked this often (and once at start).
     purge_period_s: int = retention.DEFAULT_PURGE_PERIOD_S
-    #: DDS history depth of the telemetry subscription: one second of the 5,000 msg/s target.
-    telemetry_depth: int = 5000
+    #: DDS history depth of the telemetry subscription (:data:`TELEMETRY_DEPTH`).
+    telemetry_depth: int = TELEMETRY_DEPTH
     #: Depth of the status and sensor subscriptions.
     status_depth: int = 1000
     #: TTL of ``fd:bridge:alive`` (refreshed every second).
@@ -83,7 +92,7 @@ class BridgeConfig:
             mission_end_hook=env_str("FLEETDECK_MISSION_END_HOOK", DEFAULT_MISSION_END_HOOK, env),
             history_interval_ms=env_int("FLEETDECK_TELEMETRY_HISTORY_INTERVAL_MS", 1000, env, minimum=0),
             db_flush_ms=env_int("FLEETDECK_BRIDGE_DB_FLUSH_MS", 1000, env, minimum=10),
-            telemetry_depth=env_int("FLEETDECK_BRIDGE_TELEMETRY_DEPTH", 5000, env, minimum=1),
+            telemetry_depth=env_int("FLEETDECK_BRIDGE_TELEMETRY_DEPTH", TELEMETRY_DEPTH, env, minimum=1),
             status_depth=env_int("FLEETDECK_BRIDGE_STATUS_DEPTH", 1000, env, minimum=1),
             max_backlog=env_int("FLEETDECK_BRIDGE_MAX_BACKLOG", 200_000, env, minimum=100),
             retention_days=retention.retention_days(env),

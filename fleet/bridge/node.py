@@ -2,8 +2,8 @@
 
 The callbacks run on the EventsExecutor thread and do nothing but hand the serialized payload
 (``raw=True``: no ``String`` object is built; fleet/bridge/cdr.py reads it) to the ingest queue,
-so the DDS history (``KEEP_LAST`` with a depth of one second of the target rate) never fills
-behind slow work.
+so the DDS history (``KEEP_LAST``, fleet/bridge/config.py ``TELEMETRY_DEPTH`` for telemetry) never
+fills behind slow work.
 
 The subscriptions have no ``message_lost`` event handler, on purpose: with rmw_fastrtps 9.3 taking
 that event deadlocks the bridge under load. The executor's ``take_event`` holds the event's mutex

@@ -9,7 +9,7 @@ from collections.abc import Callable
 import pytest
 from django.core.exceptions import ImproperlyConfigured
 
-from fleet.bridge.config import BridgeConfig
+from fleet.bridge.config import TELEMETRY_DEPTH, BridgeConfig
 from fleet.bridge.service import Bridge, BridgeStartError
 
 
@@ -20,6 +20,7 @@ def test_defaults_load_from_an_empty_environment() -> None:
         30,
         5000,
     )
+    assert config.telemetry_depth == TELEMETRY_DEPTH
 
 
 @pytest.mark.parametrize(
