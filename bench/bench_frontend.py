@@ -48,6 +48,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from common import (
+    Child,
     CpuMeter,
     bridge_env,
     create_user,
@@ -264,28 +265,66 @@ def measure(
     return got, samples, {"functions_self_ms": profile_top(profile), "main_thread_ms": trace_top(trace)}
 
 
-def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dict[str, Any]:
-    database_url = f"sqlite:///{work / f'db-{n}.sqlite3'}"
-    env = bridge_env({**os.environ, **PAGE_ENV, "FLEETDECK_MAX_DRONES": str(n + 10)}, redis_url, database_url)
-    migrate(env)
-    create_user(env, USER, "viewer")
-    client = redis.Redis.from_url(redis_url, decode_responses=True)
-    client.flushdb()
-    lateness = wake_up_lateness()
-    bridge = start_bridge(env, work / f"bridge-{n}.log", client)
-    port = free_port()
-    web = start_daphne(env, port, work / f"daphne-{n}.log")
-    # Until stopped below, once the page is measured: a fixed time ran out on a slow host (1,000 drones
-    # registering, page loads of seconds) before the measurement ended, and the page received nothing.
-    publish_s = 3600
-    gen = subprocess.Popen(
+def bypass_bridge(
+    gen: subprocess.Popen[bytes],
+    bridge: Child,
+    n: int,
+    *,
+    args: argparse.Namespace,
+    env: dict[str, str],
+    work: Path,
+) -> Child:
+    """Stop the ROS 2 load and the bridge, and write the same telemetry to Redis as the bridge
+    would (bench/redis_telemetry.py, until stopped); returns that writer once it is warm."""
+    gen.terminate()
+    gen.wait(30)
+    bridge.stop()
+    source = Child(
+        [sys.executable, "bench/redis_telemetry.py", env["REDIS_URL"], "-n", str(n), "--seconds", "3600",
+         "--prefix", PREFIX, "--rate-hz", str(args.rate_hz)],
+        env, work / f"redis-source-{n}.log",
+    )  # fmt: skip
+    time.sleep(args.warm_up)
+    return source
+
+
+def metered(
+    browser: Any,
+    context: Any,
+    page: Any,
+    n: int,
+    *,
+    args: argparse.Namespace,
+    pids: dict[str, int | None],
+    client: redis.Redis,
+) -> tuple[dict, int, dict | None, dict[str, int], dict[str, int]]:
+    """:func:`measure`, with the CPU of each process of ``pids`` and of the host, and the bridge's
+    telemetry counters a second, over the same window."""
+    counted_before = bridge_telemetry_counts(client)
+    meters = process_meters(pids)
+    host = HostMeter()
+    got, samples, top = measure(browser, context, page, n, args)
+    cpu = {name: round(meter.stop()) for name, meter in meters.items()}
+    cpu["host"] = round(host.stop())
+    bridge_counts = {
+        name: round((count - counted_before.get(name, 0)) / got["elapsed"])
+        for name, count in bridge_telemetry_counts(client).items()
+    }
+    return got, samples, top, cpu, bridge_counts
+
+
+def start_load(n: int, args: argparse.Namespace, env: dict[str, str], work: Path) -> subprocess.Popen[bytes]:
+    """``bench/load_telemetry.py`` for N drones, until stopped once the page is measured: a fixed
+    time ran out on a slow host (1,000 drones registering, page loads of seconds) before the
+    measurement ended, and the page received nothing."""
+    return subprocess.Popen(
         [
             sys.executable,
             "bench/load_telemetry.py",
             "-n",
             str(n),
             "--seconds",
-            str(publish_s),
+            "3600",
             "--prefix",
             PREFIX,
             "--topic",
@@ -297,8 +336,23 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=(work / f"load-{n}.log").open("w"),
-    )  # fmt: skip  (stopped when the page is measured: its end is in the log, not on the terminal)
+    )  # fmt: skip  (its end is in the log, not on the terminal)
+
+
+def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dict[str, Any]:
+    database_url = f"sqlite:///{work / f'db-{n}.sqlite3'}"
+    env = bridge_env({**os.environ, **PAGE_ENV, "FLEETDECK_MAX_DRONES": str(n + 10)}, redis_url, database_url)
+    migrate(env)
+    create_user(env, USER, "viewer")
+    client = redis.Redis.from_url(redis_url, decode_responses=True)
+    client.flushdb()
+    lateness = wake_up_lateness()
+    bridge = start_bridge(env, work / f"bridge-{n}.log", client)
+    port = free_port()
+    web = start_daphne(env, port, work / f"daphne-{n}.log")
+    gen = start_load(n, args, env, work)
     base = f"http://127.0.0.1:{port}"
+    source: Child | None = None
     try:
         wait_drones(client, n)
         time.sleep(args.warm_up)
@@ -320,27 +374,27 @@ def run_one(n: int, args: argparse.Namespace, redis_url: str, work: Path) -> dic
             page.evaluate(f"() => window.fleetdeck.select('{PREFIX}0000')")
             page.evaluate(COUNT_SAMPLES_JS)
             page.wait_for_timeout(2000)  # the panel's first sensor poll and chart
-            counted_before = bridge_telemetry_counts(client)
-            pids = {"load_generator": gen.pid, "bridge": bridge.pid, "daphne": web.pid}
-            pids |= {"redis": redis_server_pid(redis_url), "chromium": chromium_pid()}
-            meters = process_meters(pids)
-            host = HostMeter()
-            got, samples, top = measure(browser, context, page, n, args)
-            cpu = {name: round(meter.stop()) for name, meter in meters.items()}
-            cpu["host"] = round(host.stop())
-            bridge_counts = {
-                name: round((count - counted_before.get(name, 0)) / got["elapsed"])
-                for name, count in bridge_telemetry_counts(client).items()
-            }
+            pids = {"daphne": web.pid, "redis": redis_server_pid(redis_url), "chromium": chromium_pid()}
+            if args.source == "redis":
+                source = bypass_bridge(gen, bridge, n, args=args, env=env, work=work)
+                pids["redis_source"] = source.pid
+            else:
+                pids |= {"load_generator": gen.pid, "bridge": bridge.pid}
+            got, samples, top, cpu, bridge_counts = metered(
+                browser, context, page, n, args=args, pids=pids, client=client
+            )
             context.close()
     finally:
         gen.terminate()
         gen.wait(30)
+        if source is not None:
+            source.stop()
         web.stop()
         bridge.stop()
     intervals = got["intervals"][1:]  # the first interval is from the start, not between frames
     return {
         "drones": n,
+        "source": args.source,
         "rate_hz": args.rate_hz,
         "fps": round(got["frames"] / got["elapsed"], 1),
         "frame_ms_p95": round(percentile(intervals, 0.95), 1),
@@ -407,7 +461,7 @@ def bridge_telemetry_counts(client: redis.Redis) -> dict[str, int]:
 
 def summary(row: dict[str, Any]) -> str:
     return (
-        f"{row['drones']} drones at {row['rate_hz']:g} Hz: {row['fps']} fps (frame p95 "
+        f"{row['drones']} drones at {row['rate_hz']:g} Hz from {row['source']}: {row['fps']} fps (frame p95 "
         f"{row['frame_ms_p95']} ms, max {row['frame_ms_max']} ms), {row['redraws_per_s']} redraws/s "
         f"(draw p50 {row['draw_ms_p50']} ms, p95 {row['draw_ms_p95']} ms), {row['samples_per_s']:.0f} of "
         f"{row['expected_samples_per_s']:.0f} samples/s received, {row['dropped_samples']} dropped; "
@@ -436,6 +490,14 @@ def main() -> None:
     parser.add_argument("--drones", default="200,1000")
     parser.add_argument("--seconds", type=float, default=15.0, help="fps measurement per row")
     parser.add_argument("--rate-hz", type=float, default=5.0)
+    parser.add_argument(
+        "--source",
+        choices=("bridge", "redis"),
+        default="bridge",
+        help="the fps measurement's telemetry: through ROS 2 and the bridge, or written to Redis as the "
+        "bridge writes it (bench/redis_telemetry.py; the bridge stopped): what the page does under the full "
+        "load when the bridge cannot deliver it",
+    )
     parser.add_argument("--loads", type=int, default=3, help="page loads timed per row")
     parser.add_argument("--warm-up", type=float, default=3.0)
     parser.add_argument("--json", type=Path, help="also write the results here")

@@ -37,6 +37,7 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -123,6 +124,25 @@ class CommandResponder:
 HISTORY_PER_DRONE = 10
 
 
+def pace(send: Callable[[int], None], rate: float, seconds: float) -> tuple[int, float, float]:
+    """Call ``send(k)`` for k = 0, 1, ... ``rate * seconds`` times, evenly over time (bursts every
+    2 ms); returns how many were sent, how long it took and how far the loop fell behind at worst
+    (s)."""
+    total = int(rate * seconds)
+    sent = 0
+    started = time.monotonic()
+    late_max = 0.0
+    while sent < total:
+        due = min(total, int((time.monotonic() - started) * rate) + 1)
+        if due - sent > 1:
+            late_max = max(late_max, (due - sent) / rate)
+        while sent < due:
+            send(sent)
+            sent += 1
+        time.sleep(0.002)
+    return sent, time.monotonic() - started, late_max
+
+
 def publish(
     pubs: list[Any], signers: list[Signer], rate: float, seconds: float
 ) -> tuple[int, int, float, float]:
@@ -140,33 +160,27 @@ def publish(
 
     drones = len(signers)
     writers = [pubs[i % len(pubs)] for i in range(drones)]
-    total = int(rate * seconds)
-    sent = refused = 0
-    started = time.monotonic()
-    late_max = 0.0
-    while sent < total:
-        due = min(total, int((time.monotonic() - started) * rate) + 1)
-        if due - sent > 1:
-            late_max = max(late_max, (due - sent) / rate)
-        while sent < due:
-            i = sent % drones
-            signer = signers[i]
-            try:
-                writers[i].publish(
-                    cdr_string(signer.seal("telemetry", message(signer.key.owner, i, sent // drones)))
+    refused = 0
+
+    def send(k: int) -> None:
+        nonlocal refused
+        i = k % drones
+        signer = signers[i]
+        try:
+            writers[i].publish(
+                cdr_string(signer.seal("telemetry", message(signer.key.owner, i, k // drones)))
+            )
+        except refusal as exc:
+            if not rclpy.ok():  # shut down by a signal (the benchmark is done): stop here
+                raise
+            refused += 1
+            if refused == 1:
+                print(
+                    f"load_telemetry: the DDS writer refused a sample, counting them: {exc}", file=sys.stderr
                 )
-            except refusal as exc:
-                if not rclpy.ok():  # shut down by a signal (the benchmark is done): stop here
-                    raise
-                refused += 1
-                if refused == 1:
-                    print(
-                        f"load_telemetry: the DDS writer refused a sample, counting them: {exc}",
-                        file=sys.stderr,
-                    )
-            sent += 1
-        time.sleep(0.002)
-    return sent, refused, time.monotonic() - started, late_max
+
+    sent, elapsed, late_max = pace(send, rate, seconds)
+    return sent, refused, elapsed, late_max
 
 
 def main() -> None:
