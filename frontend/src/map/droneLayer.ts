@@ -2,9 +2,9 @@
  * Every drone on one canvas over the map: a marker rotated to its heading and coloured by its
  * state (hollow and grey when its telemetry is stale), its trail, its home, the target of its
  * current command, and the ground station. Leaflet's DOM markers cost a layout per drone and
- * cannot keep up with a thousand drones at 5 Hz; here a frame is a handful of paths: markers are
- * batched by colour, and the trails, the costliest part, are drawn on a second canvas at most
- * `trailRedrawMs` apart (or when the view moves) and copied in.
+ * cannot keep up with a thousand drones at 5 Hz; here a frame copies each drone's pre-drawn marker
+ * (./markerSprites.ts), and the trails and homes, paths of a thousand drones, are drawn on a second
+ * canvas at most `trailRedrawMs` apart (or when the view moves) and copied in.
  *
  * Drawing happens in requestAnimationFrame, only when the store, the selection or the view
  * changed since the last frame, and for the store's changes at most every `dataRedrawMs`
@@ -15,6 +15,7 @@ import type { GroundPosition } from "../config";
 import type { FleetStore } from "../fleet/store";
 import type { LatLon } from "../geo";
 import type { Palette } from "./colours";
+import { type MarkerStyle, MarkerSprites } from "./markerSprites";
 import { RedrawPacer } from "./pacer";
 import { Projector } from "./projector";
 
@@ -43,9 +44,9 @@ export interface DrawStats {
 // The marker: an arrow pointing up (north) in its own coordinates, pixels.
 const ARROW_X = [0, 8, 0, -8];
 const ARROW_Y = [-12, 9, 4, 9];
+const ARROW_RADIUS = Math.max(...ARROW_X.map((x, i) => Math.hypot(x, ARROW_Y[i]!)));
 const SELECTED_SCALE = 1.35;
 const LABEL_ALL_BELOW = 40;
-const RAD = Math.PI / 180;
 const LABEL_FONT = "600 12px system-ui, sans-serif";
 
 export class DroneLayer extends L.Layer {
@@ -64,6 +65,10 @@ export class DroneLayer extends L.Layer {
   private readonly trailRedrawMs: number;
   private readonly now: () => number;
   private readonly pacer: RedrawPacer;
+  private readonly sprites = new MarkerSprites(paintMarker, ARROW_RADIUS, createCanvas);
+  /** Each look once (the sprites tell looks apart by identity): by state, stale, and selected. */
+  private readonly looks: Record<string, MarkerStyle>;
+  private readonly selectedLooks: Record<string, MarkerStyle>;
   private drawnVersion = -1;
   private trailsDirty = true;
   private trailsDrawnAt = 0;
@@ -84,6 +89,15 @@ export class DroneLayer extends L.Layer {
     this.trailRedrawMs = options.trailRedrawMs ?? 500;
     this.now = options.now ?? (() => Date.now());
     this.pacer = new RedrawPacer(() => this.draw(), options.dataRedrawMs ?? 40);
+    const palette = this.palette;
+    this.looks = { stale: { fill: "rgba(255, 255, 255, 0.7)", stroke: palette.stale, lineWidth: 2, scale: 1 } };
+    for (const [state, colour] of Object.entries(palette.state)) {
+      this.looks[state] = { fill: colour, stroke: palette.outline, lineWidth: 1.5, scale: 1 };
+    }
+    this.selectedLooks = {};
+    for (const [name, look] of Object.entries(this.looks)) {
+      this.selectedLooks[name] = { ...look, scale: SELECTED_SCALE };
+    }
   }
 
   get selected(): string | null {
@@ -229,8 +243,8 @@ export class DroneLayer extends L.Layer {
     ctx.drawImage(this.trailCanvas, 0, 0);
     ctx.setTransform(ratio, 0, 0, ratio, 0, 0);
     this.drawGround(ctx);
-    this.drawHomesAndTargets(ctx);
-    const drawn = this.drawMarkers(ctx);
+    this.drawTargets(ctx);
+    const drawn = this.drawMarkers(ctx, ratio);
     this.drawPicked(ctx);
     this.stats.frames += 1;
     this.stats.drawnDrones = drawn;
@@ -280,6 +294,23 @@ export class DroneLayer extends L.Layer {
       ctx.lineWidth = 3;
       ctx.stroke();
     }
+    this.drawHomes(ctx);
+  }
+
+  /** Every drone's home, on the trails' canvas: homes seldom move, and a thousand outlined
+   * squares cost a frame ~15 ms to rasterize. */
+  private drawHomes(ctx: CanvasRenderingContext2D): void {
+    const p = this.projector;
+    ctx.beginPath();
+    for (const view of this.store.drones.values()) {
+      const home = view.telemetry?.home;
+      if (home == null) continue;
+      ctx.rect(p.x(home.lon) - 4, p.y(home.lat) - 4, 8, 8);
+    }
+    ctx.lineJoin = "miter";
+    ctx.strokeStyle = this.palette.home;
+    ctx.lineWidth = 1.5;
+    ctx.stroke();
   }
 
   private drawGround(ctx: CanvasRenderingContext2D): void {
@@ -303,19 +334,9 @@ export class DroneLayer extends L.Layer {
     this.label(ctx, "Ground station", x + 12, y + 4);
   }
 
-  private drawHomesAndTargets(ctx: CanvasRenderingContext2D): void {
+  /** The selected drone's home label, and each current command's target with a dashed line to it. */
+  private drawTargets(ctx: CanvasRenderingContext2D): void {
     const p = this.projector;
-    ctx.beginPath();
-    for (const view of this.store.drones.values()) {
-      const home = view.telemetry?.home;
-      if (home == null) continue;
-      const x = p.x(home.lon);
-      const y = p.y(home.lat);
-      ctx.rect(x - 4, y - 4, 8, 8);
-    }
-    ctx.strokeStyle = this.palette.home;
-    ctx.lineWidth = 1.5;
-    ctx.stroke();
     const selected = this.selectedId === null ? undefined : this.store.get(this.selectedId);
     const home = selected?.telemetry?.home;
     if (home != null) this.label(ctx, "H", p.x(home.lon) + 6, p.y(home.lat) + 4);
@@ -342,12 +363,10 @@ export class DroneLayer extends L.Layer {
     ctx.stroke();
   }
 
-  private drawMarkers(ctx: CanvasRenderingContext2D): number {
+  private drawMarkers(ctx: CanvasRenderingContext2D, ratio: number): number {
     const p = this.projector;
     const now = this.now();
     const size = this._map.getSize();
-    const paths = new Map<string, Path2D>();
-    const stale = new Path2D();
     let count = 0;
     const total = this.store.drones.size;
     if (this.hitX.length < total) {
@@ -356,7 +375,8 @@ export class DroneLayer extends L.Layer {
     }
     this.hitIds.length = 0;
     const labels: Array<[string, number, number]> = [];
-    let selectedAt: [number, number, number] | null = null;
+    let selected: [number, number, number, MarkerStyle] | null = null;
+    ctx.setTransform(1, 0, 0, 1, 0, 0); // sprites are copied in device pixels
     for (const view of this.store.drones.values()) {
       const t = view.telemetry;
       if (t === null) continue;
@@ -368,22 +388,17 @@ export class DroneLayer extends L.Layer {
       if (x < -20 || y < -20 || x > size.x + 20 || y > size.y + 20) continue;
       count += 1;
       const isStale = view.state === "unknown" || view.receivedAtMs === null || now - view.receivedAtMs > this.staleAfterMs;
-      const scale = view.id === this.selectedId ? SELECTED_SCALE : 1;
-      const heading = t.heading * RAD;
-      if (view.id === this.selectedId) selectedAt = [x, y, heading];
-      let path: Path2D;
-      if (isStale) {
-        path = stale;
+      const look = isStale ? "stale" : view.state;
+      if (view.id === this.selectedId) {
+        selected = [x, y, t.heading, this.selectedLooks[look]!]; // drawn last, on top of the others
       } else {
-        const colour = this.palette.state[view.state];
-        path = paths.get(colour) ?? new Path2D();
-        paths.set(colour, path);
+        this.sprites.draw(ctx, x, y, t.heading, this.looks[look]!, ratio);
       }
-      arrow(path, x, y, heading, scale);
       if (view.id === this.selectedId || total <= LABEL_ALL_BELOW) labels.push([view.id, x, y]);
     }
-    if (selectedAt !== null) {
-      const [x, y] = selectedAt;
+    ctx.setTransform(ratio, 0, 0, ratio, 0, 0);
+    if (selected !== null) {
+      const [x, y, heading, look] = selected;
       ctx.beginPath();
       ctx.arc(x, y, 19, 0, 2 * Math.PI);
       ctx.fillStyle = "rgba(26, 115, 232, 0.18)";
@@ -391,22 +406,10 @@ export class DroneLayer extends L.Layer {
       ctx.strokeStyle = this.palette.selected;
       ctx.lineWidth = 2.5;
       ctx.stroke();
+      ctx.setTransform(1, 0, 0, 1, 0, 0);
+      this.sprites.draw(ctx, x, y, heading, look, ratio);
+      ctx.setTransform(ratio, 0, 0, ratio, 0, 0);
     }
-    ctx.lineJoin = "round";
-    ctx.lineCap = "round"; // the outline's two ends meet at the tip (see arrow())
-    ctx.lineWidth = 1.5;
-    ctx.strokeStyle = this.palette.outline;
-    for (const [colour, path] of paths) {
-      ctx.fillStyle = colour;
-      ctx.fill(path);
-      ctx.stroke(path);
-    }
-    ctx.fillStyle = "rgba(255, 255, 255, 0.7)";
-    ctx.fill(stale);
-    ctx.strokeStyle = this.palette.stale;
-    ctx.lineWidth = 2;
-    ctx.stroke(stale);
-    ctx.lineCap = "butt";
     this.drawLabels(ctx, labels);
     return count;
   }
@@ -444,6 +447,7 @@ export class DroneLayer extends L.Layer {
 
   private label(ctx: CanvasRenderingContext2D, text: string, x: number, y: number): void {
     ctx.font = LABEL_FONT;
+    ctx.lineJoin = "round"; // a halo without spikes at the letters' corners
     ctx.lineWidth = 3;
     ctx.strokeStyle = this.palette.labelHalo;
     ctx.strokeText(text, x, y);
@@ -452,10 +456,30 @@ export class DroneLayer extends L.Layer {
   }
 }
 
-/** The marker's outline, ending where it started: in Chromium a thousand `closePath()` calls cost
- * ten times the rest of the markers' path (~10 ms a frame at 1,000 drones, measured), and a line
- * back to the tip, stroked with round caps and joins, looks the same. */
-function arrow(path: Path2D, x: number, y: number, heading: number, scale: number): void {
+/** One marker: the arrow filled and outlined, with round joins and caps (its outline's two ends
+ * meet at the tip, see arrow()). */
+function paintMarker(ctx: CanvasRenderingContext2D, x: number, y: number, heading: number, style: MarkerStyle): void {
+  ctx.beginPath();
+  arrow(ctx, x, y, heading, style.scale);
+  ctx.lineJoin = "round";
+  ctx.lineCap = "round";
+  ctx.lineWidth = style.lineWidth;
+  ctx.fillStyle = style.fill;
+  ctx.strokeStyle = style.stroke;
+  ctx.fill();
+  ctx.stroke();
+}
+
+function createCanvas(width: number, height: number): { canvas: HTMLCanvasElement; context: CanvasRenderingContext2D } {
+  const canvas = document.createElement("canvas");
+  canvas.width = width;
+  canvas.height = height;
+  return { canvas, context: canvas.getContext("2d")! };
+}
+
+/** The marker's outline, ending where it started: a line back to the tip, stroked with round caps
+ * and joins, looks like a closed path. */
+function arrow(path: CanvasPath, x: number, y: number, heading: number, scale: number): void {
   const cos = Math.cos(heading) * scale;
   const sin = Math.sin(heading) * scale;
   for (let i = 0; i <= ARROW_X.length; i += 1) {
