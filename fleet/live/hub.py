@@ -1,8 +1,8 @@
 """One Redis reader per process, fanning the bridge's publications out to the websocket clients
 of that process (no Django here: asyncio and redis.asyncio only).
 
-Why not the channel layer: a ``group_send`` per telemetry message costs ~460 us and saturates near
-150 drones at 5 Hz (docs: ``shared/notes/performance.md``). Here each web process subscribes once
+Why not the channel layer: a ``group_send`` per telemetry message cost ~460 us on this project's
+2-core test machine, which saturates near 150 drones at 5 Hz. Here each web process subscribes once
 to ``fd:telem-batch`` (all telemetry of one bridge pipeline in one message: fleet/bridge/batch.py)
 and ``fd:events`` (docs/ground-contract.md) and hands every message to each
 client's :class:`~fleet.live.coalesce.ClientStream`, which never blocks. Each client has its own

@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import { Backoff } from "./backoff";
-import { LiveClient, type LinkStatus, type SocketLike, type Timers } from "./live";
+import { LiveClient, type LinkStatus, preopened, type SocketLike, type Timers } from "./live";
 
 class FakeSocket implements SocketLike {
   onopen: ((event: Event) => void) | null = null;
@@ -168,5 +168,55 @@ describe("LiveClient", () => {
     sockets[0]!.drop(1006);
     expect(timers.pending).toHaveLength(0);
     expect(client.status.state).toBe("closed");
+  });
+});
+
+describe("preopened", () => {
+  const URL = "ws://ground/ws/fleet";
+
+  it("opens at once, hands that socket to the client's first connection, and opens anew after", () => {
+    const opened: FakeSocket[] = [];
+    const open = () => {
+      const socket = new FakeSocket();
+      opened.push(socket);
+      return socket;
+    };
+    const factory = preopened(URL, open);
+    expect(opened).toHaveLength(1); // before any client exists
+    const seen: number[] = [];
+    const timers = new FakeTimers();
+    const client = new LiveClient(
+      URL,
+      { snapshot: () => seen.push(1), telemetry: () => undefined, events: () => undefined, status: () => undefined },
+      { socket: factory, backoff: new Backoff(500, 8000, 0), timers },
+    );
+    client.start();
+    expect(opened).toHaveLength(1);
+    opened[0]!.receive(WHOLE_SNAPSHOT); // the early socket's frames reach the client
+    expect(seen).toEqual([1]);
+    opened[0]!.drop(1006);
+    timers.fire();
+    expect(opened).toHaveLength(2); // a reconnection gets a socket of its own
+    opened[1]!.receive(WHOLE_SNAPSHOT);
+    expect(seen).toEqual([1, 1]);
+    expect(client.status.state).toBe("live");
+  });
+
+  it("leaves a failure to open to the client, which reports it and retries", () => {
+    let attempts = 0;
+    const factory = preopened(URL, () => {
+      attempts += 1;
+      throw new SyntaxError("bad url");
+    });
+    const statuses: LinkStatus[] = [];
+    const client = new LiveClient(
+      URL,
+      { snapshot: () => undefined, telemetry: () => undefined, events: () => undefined, status: (s) => statuses.push(s) },
+      { socket: factory, backoff: new Backoff(500, 8000, 0), timers: new FakeTimers() },
+    );
+    client.start();
+    expect(attempts).toBe(2);
+    expect(statuses.at(-1)?.state).toBe("reconnecting");
+    expect(statuses.at(-1)?.detail).toContain("bad url");
   });
 });

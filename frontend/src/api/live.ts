@@ -72,6 +72,33 @@ const CLOSE_REASONS: Record<number, string> = {
   1001: "the ground station is restarting",
 };
 
+/** The fleet websocket, with the subprotocol the server expects. */
+export function openFleetSocket(url: string): SocketLike {
+  return new WebSocket(url, ["fleetdeck"]);
+}
+
+/**
+ * Opens the websocket now and returns a socket factory whose first call hands that socket over;
+ * every later call (a reconnection) opens a new one. A page calls this before it builds itself, so
+ * that the handshake and the server's read of the snapshot overlap that work, and gives the
+ * factory to its LiveClient, started within the same task: a socket's events are dispatched as
+ * tasks, so none fires before the client has set its handlers. When opening throws here, the
+ * client's first attempt opens again and reports why it fails.
+ */
+export function preopened(url: string, open: SocketFactory = openFleetSocket): SocketFactory {
+  let first: SocketLike | null;
+  try {
+    first = open(url);
+  } catch {
+    first = null;
+  }
+  return (u) => {
+    const socket = u === url ? first : null;
+    first = null;
+    return socket ?? open(u);
+  };
+}
+
 export interface LiveOptions {
   socket?: SocketFactory;
   backoff?: Backoff;
@@ -94,7 +121,7 @@ export class LiveClient {
     private readonly handlers: LiveHandlers,
     options: LiveOptions = {},
   ) {
-    this.makeSocket = options.socket ?? ((u) => new WebSocket(u, ["fleetdeck"]));
+    this.makeSocket = options.socket ?? openFleetSocket;
     this.backoff = options.backoff ?? new Backoff();
     this.timers = options.timers ?? {
       setTimeout: (callback, ms) => window.setTimeout(callback, ms),

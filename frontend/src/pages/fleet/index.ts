@@ -4,7 +4,7 @@
  * and one REST client. Selecting a drone in the list or on the map selects it everywhere.
  */
 import * as L from "leaflet";
-import { liveUrl, LiveClient, type LinkStatus } from "../../api/live";
+import { liveUrl, LiveClient, type LinkStatus, preopened } from "../../api/live";
 import { RestClient } from "../../api/rest";
 import type { PageConfig } from "../../config";
 import { CommandTracker } from "../../fleet/commands";
@@ -47,6 +47,9 @@ declare global {
 }
 
 export function mount(config: PageConfig): void {
+  // First the websocket: its handshake and the server's snapshot overlap the page's build below.
+  const url = liveUrl(config.urls.ws);
+  const socket = preopened(url);
   const root = document.getElementById("page")!;
   const store = new FleetStore(config.trailMinutes * 60_000);
   const rest = new RestClient({ base: config.urls.api, csrfToken: config.csrfToken });
@@ -107,37 +110,41 @@ export function mount(config: PageConfig): void {
   };
 
   const dropped = { frames: 0, samples: 0 };
-  const live = new LiveClient(liveUrl(config.urls.ws), {
-    snapshot(frame) {
-      store.applySnapshot(frame);
-      fitToFleet();
-      layer.requestDraw();
-      if (selected !== null && store.get(selected) === undefined) panel.refresh();
+  const live = new LiveClient(
+    url,
+    {
+      snapshot(frame) {
+        store.applySnapshot(frame);
+        fitToFleet();
+        layer.requestDraw();
+        if (selected !== null && store.get(selected) === undefined) panel.refresh();
+      },
+      telemetry(frame) {
+        store.applyTelemetry(frame);
+        fitToFleet();
+        layer.requestDraw();
+      },
+      events(frame) {
+        store.applyEvents(frame);
+        layer.requestDraw();
+      },
+      dropped(frame) {
+        dropped.frames += 1;
+        dropped.samples += frame.count;
+      },
+      status(status) {
+        badge.show(status);
+        panel.setPageLink(status.state);
+      },
+      unauthenticated() {
+        window.location.assign(`${config.urls.login}?next=${encodeURIComponent(window.location.pathname)}`);
+      },
+      badFrame(error) {
+        console.warn(`fleetdeck: ignored a websocket frame: ${error.message}`);
+      },
     },
-    telemetry(frame) {
-      store.applyTelemetry(frame);
-      fitToFleet();
-      layer.requestDraw();
-    },
-    events(frame) {
-      store.applyEvents(frame);
-      layer.requestDraw();
-    },
-    dropped(frame) {
-      dropped.frames += 1;
-      dropped.samples += frame.count;
-    },
-    status(status) {
-      badge.show(status);
-      panel.setPageLink(status.state);
-    },
-    unauthenticated() {
-      window.location.assign(`${config.urls.login}?next=${encodeURIComponent(window.location.pathname)}`);
-    },
-    badFrame(error) {
-      console.warn(`fleetdeck: ignored a websocket frame: ${error.message}`);
-    },
-  });
+    { socket },
+  );
   live.start();
   void log.loadHistory();
 
