@@ -388,7 +388,8 @@ export class DroneLayer extends L.Layer {
       if (x < -20 || y < -20 || x > size.x + 20 || y > size.y + 20) continue;
       count += 1;
       const isStale = view.state === "unknown" || view.receivedAtMs === null || now - view.receivedAtMs > this.staleAfterMs;
-      const look = isStale ? "stale" : view.state;
+      // A state this page has no colour for (a newer ground station) is drawn as stale.
+      const look = isStale || !(view.state in this.looks) ? "stale" : view.state;
       if (view.id === this.selectedId) {
         selected = [x, y, t.heading, this.selectedLooks[look]!]; // drawn last, on top of the others
       } else {
