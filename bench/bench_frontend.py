@@ -2,6 +2,7 @@
 5 Hz, through the real path (ROS 2 → bridge → Redis → daphne → /ws/fleet → the page).
 
     .venv/bin/python bench/bench_frontend.py --drones 200,1000 [--seconds 15] [--loads 3] [--profile DIR]
+        [--source bridge|redis]
 
 Per N: ``bench/load_telemetry.py`` publishes N drones' telemetry on the bridge's topic; once the
 ground knows all N, a viewer logged in through the login page opens the fleet page (built front-end,
@@ -17,6 +18,11 @@ served by daphne as ``./fleetdeck run`` serves it) with one drone selected, and 
 - *CPU* over the fps measurement, in % of one core: of the load generator, the bridge, daphne, Redis
   (when it is local), Chromium with its renderer and GPU processes, and the whole host (200 is both
   cores of a 2-core machine busy throughout), to tell which part a starved row was short of.
+
+With ``--source redis`` the page loads go through the real path as always; then the ROS 2 load and
+the bridge are stopped and ``bench/redis_telemetry.py`` writes the same telemetry to Redis as the
+bridge would, so that the fps is measured under the full load even where the bridge, on the same
+cores as the browser, cannot deliver it.
 
 With ``--profile DIR`` the fps measurement runs under Chromium's JavaScript sampling profiler (CDP
 ``Profiler``, which costs the page some speed: the figures of such a run are not the benchmark's):
