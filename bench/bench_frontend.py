@@ -271,6 +271,10 @@ def measure(
     return got, samples, {"functions_self_ms": profile_top(profile), "main_thread_ms": trace_top(trace)}
 
 
+#: ``--seconds`` of a load that runs until the benchmark stops it, once the page is measured.
+UNTIL_STOPPED_S = "3600"
+
+
 def bypass_bridge(
     gen: subprocess.Popen[bytes],
     bridge: Child,
@@ -286,8 +290,8 @@ def bypass_bridge(
     gen.wait(30)
     bridge.stop()
     source = Child(
-        [sys.executable, "bench/redis_telemetry.py", env["REDIS_URL"], "-n", str(n), "--seconds", "3600",
-         "--prefix", PREFIX, "--rate-hz", str(args.rate_hz)],
+        [sys.executable, "bench/redis_telemetry.py", env["REDIS_URL"], "-n", str(n),
+         "--seconds", UNTIL_STOPPED_S, "--prefix", PREFIX, "--rate-hz", str(args.rate_hz)],
         env, work / f"redis-source-{n}.log",
     )  # fmt: skip
     time.sleep(args.warm_up)
@@ -330,7 +334,7 @@ def start_load(n: int, args: argparse.Namespace, env: dict[str, str], work: Path
             "-n",
             str(n),
             "--seconds",
-            "3600",
+            UNTIL_STOPPED_S,
             "--prefix",
             PREFIX,
             "--topic",
